@@ -32,13 +32,15 @@ def _err(message: str, code: int) -> None:
 
 
 def guarded(fn):
-    """Turn InputError into exit 2 and RunFailed into exit 1, without a traceback."""
+    """Turn InputError (and a road's RoadError) into exit 2 and RunFailed into exit 1, without a
+    traceback."""
+    from roads.errors import RoadError
 
     @wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except InputError as exc:
+        except (InputError, RoadError) as exc:
             _err(str(exc), 2)
         except RunFailed as exc:
             _err(str(exc), 1)
@@ -61,8 +63,8 @@ def model(
     out: Path = typer.Option(..., "--out", help="output folder"),
 ):
     """Render and check the MJCF car; write model.xml and vehicle.json."""
-    from ridesim.build import build_car
-    from ridesim.store import write_json_atomic, write_text_atomic
+    from ridesim.io.atomic import write_json_atomic, write_text_atomic
+    from ridesim.model.build import build_car
 
     car = build_car(_vehicle(vehicle, set_, scale))
     out.mkdir(parents=True, exist_ok=True)
@@ -75,25 +77,10 @@ def model(
                f"{1000 * report['ride_height_error_m']:.2f} mm")
     for axle, a in report["axles"].items():
         loads = ", ".join(f"{c} {f:.0f} N" for c, f in a["static_corner_load_model_n"].items())
-        typer.echo(f"  {axle}: wheel rate {a['wheel_rate_n_per_m']:.0f} N/m (ratio "
+        typer.echo(f"  {axle} ({a['suspension']}): wheel rate {a['wheel_rate_n_per_m']:.0f} N/m (ratio "
                    f"{a['spring_ratio']:.3f}), wheel damping {a['wheel_damping_n_s_per_m']:.0f} "
                    f"N s/m, static loads {loads}")
     typer.echo(f"wrote {out / 'model.xml'} and {out / 'vehicle.json'}")
-
-
-def _road_error(fn):
-    """Road errors are bad input too."""
-
-    @wraps(fn)
-    def wrapper(*args, **kwargs):
-        from roads.errors import RoadError
-
-        try:
-            return fn(*args, **kwargs)
-        except RoadError as exc:
-            raise InputError(str(exc)) from None
-
-    return wrapper
 
 
 CourseOpt = typer.Option("bump", "--course", help="bump, random or flat")
@@ -107,19 +94,8 @@ BumpTopOpt = typer.Option(None, "--bump-top", help="trapezoid flat-top length, m
 DxOpt = typer.Option(None, "--dx", help="grid spacing along the road, m")
 
 
-def road_from_options(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx):
-    from roads.courses import make_course
-    from roads.obstacles import obstacle
-
-    obs = None
-    if course == "bump" or bump is not None:
-        obs = obstacle(bump or "trapezoid", height_m=bump_height, base_m=bump_base, top_m=bump_top)
-    return make_course(course, iso_class=iso_class, length_m=length, seed=seed, bump=obs, dx_m=dx)
-
-
 @app.command()
 @guarded
-@_road_error
 def road(
     course: str = CourseOpt,
     iso_class: str | None = ClassOpt,
@@ -134,10 +110,10 @@ def road(
     out: Path = typer.Option(..., "--out", help="output folder"),
 ):
     """Build a road; write road.npz, road.png, road.glb, road.stl (and road.crg)."""
-    from ridesim.store import write_bytes_atomic
+    from ridesim.io.atomic import write_bytes_atomic
     from roads import export
 
-    r = road_from_options(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx)
+    r = _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx).build()
     out.mkdir(parents=True, exist_ok=True)
     write_bytes_atomic(out / "road.npz", lambda p: export.save_npz(r, p))
     surface = export.mesh(r)
@@ -158,7 +134,7 @@ PlotsOpt = typer.Option(True, "--plots/--no-plots", help="write plots/*.png")
 
 
 def _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx):
-    from ridesim.sweep import RoadSpec
+    from roads.spec import RoadSpec
 
     spec = RoadSpec(course, iso_class, length, seed, dx, bump, bump_height, bump_base, bump_top)
     spec.build()  # validate now: bad road input is exit 2 before anything is written
@@ -166,7 +142,7 @@ def _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bu
 
 
 def _config(speed, tyre_model, timestep, output_rate=1000.0):
-    from ridesim.simulate import SimConfig
+    from ridesim.sim.config import SimConfig
 
     return SimConfig(speed_kmh=speed, tyre_model=tyre_model, timestep_s=timestep,
                      output_rate_hz=output_rate).validate()
@@ -174,7 +150,6 @@ def _config(speed, tyre_model, timestep, output_rate=1000.0):
 
 @app.command()
 @guarded
-@_road_error
 def run(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
@@ -199,8 +174,8 @@ def run(
     out: Path = typer.Option(..., "--out", help="run folder"),
 ):
     """One simulation plus comfort post-processing into a run folder."""
-    from ridesim.store import folder_lock
-    from ridesim.sweep import RunJob, check_jobs, execute, job_from_summary
+    from ridesim.io.atomic import folder_lock
+    from ridesim.runs import RunJob, check_jobs, execute, job_from_summary
 
     if from_summary is not None:
         job = job_from_summary(from_summary, str(out), plots)
@@ -239,9 +214,31 @@ def _floats(text: str, name: str) -> list[float]:
     return values
 
 
+class _progress_bar:
+    """A rich progress bar that library code drives through a ``progress(done, total)`` callback."""
+
+    def __init__(self, label: str):
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.bar = Progress(TextColumn("[bold]{task.description}"), BarColumn(bar_width=30), MofNCompleteColumn(),
+                            TimeElapsedColumn(), transient=False)
+        self.label, self.task = label, None
+
+    def __enter__(self):
+        self.bar.__enter__()
+        return self
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.task is None:
+            self.task = self.bar.add_task(f"{self.label} ({done} reused)" if done else self.label, total=total)
+        self.bar.update(self.task, completed=done, total=total)
+
+    def __exit__(self, *exc):
+        return self.bar.__exit__(*exc)
+
+
 @app.command()
 @guarded
-@_road_error
 def sweep(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
@@ -264,31 +261,20 @@ def sweep(
     out: Path = typer.Option(Path("runs/sweep"), "--out", help="sweep folder"),
 ):
     """Speed sweep (the main job) or, with --vary, a design-variable sweep at one speed."""
-    from ridesim import sweep as sw
+    from ridesim.sweep import sweep as run_sweep
 
     v = _vehicle(vehicle, set_, scale)
     road_spec = _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx)
-    if jobs is not None and not (1 <= jobs <= 256):
-        raise InputError(f"--jobs = {jobs}: allowed range [1, 256]")
     if vary:
         name, sep, values = vary.partition("=")
         if not sep:
             raise InputError(f"--vary: expected NAME=F1,F2,..., got {vary!r}")
-        cfg = _config(speed, tyre_model, timestep)
-        job_list = sw.vary_jobs(v, road_spec, cfg, name.strip(), _floats(values, "--vary"), out)
-        x_key, x_label = name.strip(), f"{name.strip()} factor at {speed:g} km/h"
+        cfg, kw = _config(speed, tyre_model, timestep), {"vary": (name.strip(), _floats(values, "--vary"))}
     else:
         speed_list = _floats(speeds, "--speeds")
-        for s in speed_list:
-            _config(s, tyre_model, timestep)
-        job_list = sw.speed_jobs(v, road_spec, _config(speed_list[0], tyre_model, timestep), speed_list, out)
-        x_key, x_label = "speed_kmh", "speed (km/h)"
-    from ridesim.store import folder_lock
-
-    out.mkdir(parents=True, exist_ok=True)
-    with folder_lock(out):  # a second sweep into the same folder is refused
-        summaries = sw.run_jobs(job_list, jobs)
-        sw.write_sweep(out, job_list, summaries, x_key, x_label)
+        cfg, kw = _config(speed_list[0], tyre_model, timestep), {"speeds": speed_list}
+    with _progress_bar("runs") as progress:
+        job_list, summaries = run_sweep(v, road_spec, cfg, out, n_jobs=jobs, progress=progress, **kw)
     failed = [(j.label, s["error"]) for j, s in zip(job_list, summaries) if not s["ok"]]
     for job, s in zip(job_list, summaries):
         if s["ok"] and s["objectives"]:
@@ -316,7 +302,8 @@ def linear(
     import json
 
     from ridesim import linear as lin
-    from ridesim.build import build_car
+    from ridesim.model.build import build_car
+    from ridesim.sim.config import SimConfig
     from roads.errors import RoadError
     from roads.iso8608 import check_class
 
@@ -324,25 +311,13 @@ def linear(
         cls = check_class(iso_class)
     except RoadError as exc:
         raise InputError(str(exc)) from None
-    if not (5.0 <= speed <= 150.0):
-        raise InputError(f"--speed = {speed}: allowed range [5, 150] km/h")
+    SimConfig(speed_kmh=speed).validate()
     car = build_car(_vehicle(vehicle, set_, scale))
-    p = lin.LinearCar.from_car(car)
-    modes = lin.modes(p)
-    result = {
-        "vehicle": car.vehicle.name, "speed_kmh": speed, "iso_class": cls,
-        "natural_frequencies_hz": [m[1] for m in modes],
-        "mode_names": [m[0] for m in modes],
-        "damping_ratios": [m[2] for m in modes],
-        "rms": lin.random_road_rms(p, cls, speed),
-        "parameters": {"sprung_mass_kg": p.ms, "ixx_kg_m2": p.ixx, "iyy_kg_m2": p.iyy,
-                       "unsprung_mass_kg": p.mu.tolist(), "wheel_rate_n_per_m": p.ks.tolist(),
-                       "wheel_damping_n_s_per_m": p.cs.tolist(), "antiroll_rate_n_per_m": list(p.k_arb),
-                       "link_mass_on_body_kg": p.m_extra.tolist(), "mass_coupling_kg": p.m_couple.tolist()},
-    }
+    p, result = lin.report(car, cls, speed)
+    modes = list(zip(result["mode_names"], result["natural_frequencies_hz"], result["damping_ratios"]))
     if out is not None:
-        from ridesim.plots import linear_plots
-        from ridesim.store import write_json_atomic
+        from ridesim.io.atomic import write_json_atomic
+        from ridesim.plots.linear import linear_plots
 
         write_json_atomic(out / "linear.json", result)
         linear_plots(p, out / "plots", cls, speed)
@@ -358,7 +333,6 @@ def linear(
 
 @app.command()
 @guarded
-@_road_error
 def optimize(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
@@ -397,7 +371,7 @@ def optimize(
                      tuple(o.strip() for o in objectives.split(",") if o.strip()))
     settings = Settings(pop, gens, algorithm, seed, workers, scheduler, resume,
                         tuple(_floats(weights, "--weights")) if weights else None)
-    summary = run_optimization(spec, settings, out)
+    summary = run_optimization(spec, settings, out, progress=lambda line: typer.echo(line, err=True))
     best = summary["best"]
     if best is None:
         raise RunFailed("no feasible design found (see best.json)")
@@ -415,26 +389,11 @@ def replay(
     spawn: bool = typer.Option(False, "--spawn", help="open the rerun viewer"),
 ):
     """Rerun recording of a run (or of every run of a sweep), without re-simulating."""
-    from ridesim.replay import APP_ID, record_run, run_folders
+    from ridesim.replay import replay_folder
 
-    runs = run_folders(run_dir)
-    if not runs:
-        raise InputError(f"RUN_DIR {run_dir}: no finished run (summary.json) here or one level below")
-    sweep = len(runs) > 1 or runs[0] != Path(run_dir)
-    app_id = f"{APP_ID}-sweep-{Path(run_dir).resolve().name}" if sweep else APP_ID
-    for folder in runs:
-        if save is None:
-            target = folder / "replay.rrd"
-        elif sweep:
-            save.mkdir(parents=True, exist_ok=True)
-            target = save / f"{folder.name}.rrd"
-        else:
-            target = save
-        try:
-            record_run(folder, target, spawn=spawn, app_id=app_id)
-        except ValueError as exc:
-            raise RunFailed(str(exc)) from None
-        typer.echo(f"wrote {target}")
+    for target in replay_folder(run_dir, save, spawn):
+        if target is not None:
+            typer.echo(f"wrote {target}")
 
 
 def main() -> None:

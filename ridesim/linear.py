@@ -26,12 +26,12 @@ import numpy as np
 import scipy.linalg
 
 from ridesim import comfort
-from ridesim.names import CORNERS, DESIGN_VARIABLES, POINTS
-from roads.iso8608 import BAND, ISO_CLASSES, N0, coherence
+from ridesim.names import AXLE_CORNERS, CORNERS, DESIGN_VARIABLES, POINTS, STUDY_VARIABLES
+from roads.iso8608 import coherence, time_psd
 
+_AXLE_SLICE = {"front": slice(0, 2), "rear": slice(2, 4)}
 OUTPUTS = ([f"{p}_az" for p in POINTS] + [f"{c}_tire_dyn_n" for c in CORNERS]
            + [f"{c}_susp_defl_m" for c in CORNERS])
-AXLE_OF = {"fl": 0, "fr": 0, "rl": 1, "rr": 1}
 
 
 @dataclass(frozen=True)
@@ -81,9 +81,10 @@ class LinearCar:
         m_tot = np.array([corner_parts[c] for c in CORNERS])
         xs = np.array([a, a, -b, -b])
         ys = np.array([v.front.track_m / 2, -v.front.track_m / 2, v.rear.track_m / 2, -v.rear.track_m / 2])
-        k_spring = np.array([v.axle("front" if c[0] == "f" else "rear").spring_rate_n_per_m * k.spring_ratio**2
+        axle_of = {c: a for a, cs in AXLE_CORNERS.items() for c in cs}
+        k_spring = np.array([v.axle(axle_of[c]).spring_rate_n_per_m * k.spring_ratio**2
                              for c, k in zip(CORNERS, kin)])
-        rear = car.info["axles"]["rear"]["twist_beam_antiroll_rate_n_per_m"]
+        arb = {a: car.info["axles"][a]["antiroll_rate_n_per_m"] for a in AXLE_CORNERS}
         points = {p: (getattr(v.points, p)[0] + a, getattr(v.points, p)[1]) for p in POINTS}
         return cls(
             ms=v.body.sprung_mass_kg, ixx=ixx, iyy=iyy, mu=m_k,
@@ -93,22 +94,30 @@ class LinearCar:
             cs=np.array([k.wheel_damping_n_s_per_m for k in kin]),
             kt=np.full(4, v.tyre.vertical_stiffness_n_per_m),
             ct=np.full(4, v.tyre.vertical_damping_n_s_per_m),
-            k_arb=(0.0, rear),
+            k_arb=(arb["front"], arb["rear"]),
             x=xs, y=ys,
             points=points, wheelbase_m=a + b,
             static_load_n=np.array([car.static_loads_n[c] for c in CORNERS]),
         )
 
     def scaled(self, factors: dict[str, float]) -> LinearCar:
-        """Design factors on springs and dampers (the optimiser's variables)."""
-        ks, cs = self.k_spring.copy(), self.cs.copy()
+        """Design factors (ridesim.names.DESIGN_VARIABLES, the optimiser's variables) applied to
+        the model's effective values: spring rates, damping, tyre stiffness, anti-roll rate."""
+        ks, cs, kt, k_arb = self.k_spring.copy(), self.cs.copy(), self.kt.copy(), list(self.k_arb)
         for name, f in factors.items():
-            sel = slice(0, 2) if name.startswith("front") else slice(2, 4)
-            if name.endswith("spring"):
+            var = DESIGN_VARIABLES[name]
+            sel = _AXLE_SLICE.get(var.axle)
+            if var.element == "spring":
                 ks[sel] *= f
-            else:
+            elif var.element == "damper":
                 cs[sel] *= f
-        return replace(self, k_spring=ks, cs=cs)
+            elif var.element == "tyre_stiffness":
+                kt *= f
+            elif var.element == "twist_beam":
+                k_arb[1] *= f
+            else:
+                raise ValueError(f"design variable {name}: the linear model has no {var.element}")
+        return replace(self, k_spring=ks, cs=cs, kt=kt, k_arb=(k_arb[0], k_arb[1]))
 
 
 def _deflection_map(p: LinearCar) -> np.ndarray:
@@ -172,8 +181,13 @@ def output_matrices(p: LinearCar):
     return d, e, f, g
 
 
-def modes(p: LinearCar) -> list[tuple[str, float, float]]:
-    """(name, undamped natural frequency Hz, damping ratio), ascending."""
+def mode_shapes(p: LinearCar) -> list[tuple[str, float, float, np.ndarray]]:
+    """(name, undamped natural frequency Hz, damping ratio, shape), ascending in frequency.
+
+    Each mode is one eigenvector of the damped system; it is named by the coordinate that
+    dominates its kinetic energy, and its shape is its displacement part rotated so that the
+    largest entry is real and positive (real part, normalised to 1).
+    """
     m, c, k, _, _ = matrices(p)
     a = np.block([[np.zeros((7, 7)), np.eye(7)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c)]])
     lam, vec = np.linalg.eig(a)
@@ -189,8 +203,16 @@ def modes(p: LinearCar) -> list[tuple[str, float, float]]:
             i0 = 3 if name == "front_axle" else 5
             same = np.real(v[i0] * np.conj(v[i0 + 1])) > 0
             name = f"{name}_{'hop' if same else 'tramp'}"
-        out.append((name, float(abs(s) / (2 * np.pi)), float(-s.real / abs(s))))
+        x = vec[:7, i]
+        x = x * np.exp(-1j * np.angle(x[np.argmax(np.abs(x))]))
+        shape = np.real(x) / np.max(np.abs(x))
+        out.append((name, float(abs(s) / (2 * np.pi)), float(-s.real / abs(s)), shape))
     return sorted(out, key=lambda mo: mo[1])
+
+
+def modes(p: LinearCar) -> list[tuple[str, float, float]]:
+    """(name, undamped natural frequency Hz, damping ratio), ascending."""
+    return [(name, f, zeta) for name, f, zeta, _ in mode_shapes(p)]
 
 
 def frf(p: LinearCar, f_hz: np.ndarray) -> np.ndarray:
@@ -206,14 +228,6 @@ def frf(p: LinearCar, f_hz: np.ndarray) -> np.ndarray:
     y = (d + jw * f) @ q + (e + jw * g)
     y[:, :4] *= -(w[:, None, None] ** 2)  # point accelerations
     return y
-
-
-def road_input_psd(f_hz, iso_class: str, speed_mps: float) -> np.ndarray:
-    """One-sided temporal displacement PSD of one track within the ISO 8608 band."""
-    f = np.asarray(f_hz, dtype=float)
-    g = ISO_CLASSES[iso_class] * N0**2 * speed_mps / f**2
-    n = f / speed_mps
-    return np.where((n >= BAND[0]) & (n <= BAND[1]), g, 0.0)
 
 
 def frequency_grid(n: int = 400, f_lo: float = 0.1, f_hi: float = 80.0) -> np.ndarray:
@@ -236,7 +250,7 @@ def random_road_rms(p: LinearCar, iso_class: str, speed_kmh: float, f_hz: np.nda
     pmat[:, 0, 0] = pmat[:, 1, 1] = 1.0
     pmat[:, 2, 0] = pmat[:, 3, 1] = delay
     rho = coherence(f / v, track_m if track_m is not None else float(p.y[0] - p.y[1]))
-    g = road_input_psd(f, iso_class, v)
+    g = time_psd(f, iso_class, v)
     su = g[:, None, None] * np.stack([np.stack([np.ones_like(rho), rho], -1),
                                       np.stack([rho, np.ones_like(rho)], -1)], -2)
     hp = h @ pmat  # (F, out, 2)
@@ -285,7 +299,7 @@ def batch_rms(p: LinearCar, factors: np.ndarray, iso_class: str, speed_kmh: floa
 
 def _batch_rms(p: LinearCar, factors: np.ndarray, iso_class: str, speed_kmh: float,
                f_hz: np.ndarray | None = None) -> dict[str, np.ndarray]:
-    """RMS outputs for many designs at once (factors: P x 4 in DESIGN_VARIABLES order).
+    """RMS outputs for many designs at once (factors: P x 4 in STUDY_VARIABLES order).
 
     Uses the exact symmetric/antisymmetric split of a left/right-symmetric car.
     Returns arrays of length P: ``{point}_az_wk``, ``front/rear_rel_dyn_load``,
@@ -300,7 +314,7 @@ def _batch_rms(p: LinearCar, factors: np.ndarray, iso_class: str, speed_kmh: flo
     v = speed_kmh / 3.6
     w = 2 * np.pi * f
     npts, nf = factors.shape[0], f.size
-    fac = dict(zip(DESIGN_VARIABLES, factors.T))
+    fac = dict(zip(STUDY_VARIABLES, factors.T))
     ks_f = p.k_spring[0] * fac["front_spring"] + p.k_geom[0]
     ks_r = p.k_spring[2] * fac["rear_spring"] + p.k_geom[2]
     cs_f = p.cs[0] * fac["front_damper"]
@@ -351,7 +365,7 @@ def _batch_rms(p: LinearCar, factors: np.ndarray, iso_class: str, speed_kmh: flo
     rhs_a[..., 2] = 2 * ztr * delay
     xa = solve_dissipative(an, rhs_a)
 
-    g = road_input_psd(f, iso_class, v)
+    g = time_psd(f, iso_class, v)
     rho = coherence(f / v, 2 * tf)
     gs, ga = g * (1 + rho) / 2, g * (1 - rho) / 2  # PSDs of (qL + qR)/2 and (qL - qR)/2
     wk2 = comfort.weighting_gain(f, "Wk") ** 2
@@ -409,3 +423,22 @@ def time_response(p: LinearCar, dt: float, road: np.ndarray, road_rate: np.ndarr
     y = x[:, :7] @ d.T + road.T @ e.T + x[:, 7:] @ f.T + road_rate.T @ g.T
     y[:, :4] = qdd[:, :7] @ d[:4].T
     return {name: y[:, i] for i, name in enumerate(OUTPUTS)}
+
+
+def report(car, iso_class: str, speed_kmh: float) -> tuple[LinearCar, dict]:
+    """The 7-DOF model of a built car and what ``ridesim linear`` reports: natural frequencies,
+    mode names, damping ratios, random-road RMS of every output and the effective parameters."""
+    p = LinearCar.from_car(car)
+    named = modes(p)
+    result = {
+        "vehicle": car.vehicle.name, "speed_kmh": speed_kmh, "iso_class": iso_class,
+        "natural_frequencies_hz": [m[1] for m in named],
+        "mode_names": [m[0] for m in named],
+        "damping_ratios": [m[2] for m in named],
+        "rms": random_road_rms(p, iso_class, speed_kmh),
+        "parameters": {"sprung_mass_kg": p.ms, "ixx_kg_m2": p.ixx, "iyy_kg_m2": p.iyy,
+                       "unsprung_mass_kg": p.mu.tolist(), "wheel_rate_n_per_m": p.ks.tolist(),
+                       "wheel_damping_n_s_per_m": p.cs.tolist(), "antiroll_rate_n_per_m": list(p.k_arb),
+                       "link_mass_on_body_kg": p.m_extra.tolist(), "mass_coupling_kg": p.m_couple.tolist()},
+    }
+    return p, result

@@ -10,15 +10,18 @@ the ``sim_time`` timeline). Recordings of one sweep share an application id.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from ridesim import comfort
-from ridesim.names import CORNERS, POINTS, tire_fz
-from ridesim.store import read_signals
+from ridesim.errors import InputError, RunFailed
+from ridesim.io.readers import read_model, read_poses, read_signals, read_summary
+from ridesim.names import CORNERS, HUB, POINTS, corner_part, signal_columns, tire_fz
+from roads.courses import Road
+from roads.errors import RoadError
+from roads.spec import RoadSpec
 
 APP_ID = "ridesim"
 NEWTON_PER_M = 1.0e4  # tyre-load arrow scale
@@ -60,24 +63,19 @@ def car_meshes(m: mujoco.MjModel) -> dict[str, list]:
     return out
 
 
-def _road_mesh(summary: dict):
-    from ridesim.sweep import RoadSpec
+def _road_mesh(summary: dict, run_dir: Path):
     from roads.export import mesh
 
-    meta = summary["road"]
-    bump = meta.get("bump") or {}
-    spec = RoadSpec(meta["course"], meta["iso_class"] or ("none" if meta["course"] == "bump" else None),
-                    meta["length_m"], meta.get("seed") or 1, meta["dx"], bump.get("shape"), bump.get("height_m"),
-                    bump.get("base_m"), bump.get("top_m"))
-    road = spec.build()
+    try:
+        road = RoadSpec.from_dict(summary.get("road_spec")).build()
+    except (RoadError, TypeError) as exc:
+        raise InputError(f"{run_dir / 'summary.json'}: its road_spec does not rebuild the road ({exc})") from None
     placement = summary["sim"]["placement"]
     s0 = placement["front_axle_start_m"]
     lo = max(0.0, s0 - summary["vehicle"]["body"]["cog_to_front_axle_m"] - summary["vehicle"]["body"]
              ["cog_to_rear_axle_m"] - 2.0)
     hi = min(road.length_m, s0 + summary["speed_kmh"] / 3.6 * placement["t_end_s"] + 2.0)
     keep = (road.x_m >= lo) & (road.x_m <= hi)
-    from roads.courses import Road
-
     cropped = Road(road.x_m[keep] - s0, road.y_m, road.z_m[:, keep] - placement.get("road_offset_m", 0.0),
                    road.meta)
     surface = mesh(cropped)
@@ -113,18 +111,23 @@ def blueprint():
 
 
 def record_run(run_dir: Path, rrd: Path | None = None, spawn: bool = False, app_id: str = APP_ID) -> Path | None:
-    """Write (or show) the rerun recording of one run folder."""
+    """Write (or show) the rerun recording of one run folder.
+
+    Every file of the folder is read and checked before the recording is opened, so a bad
+    file (InputError, naming it) leaves nothing written. A failed run raises RunFailed.
+    """
     import rerun as rr
 
     run_dir = Path(run_dir)
-    summary = json.loads((run_dir / "summary.json").read_text())
+    summary = read_summary(run_dir / "summary.json")
     if not summary["ok"]:
-        raise ValueError(f"{run_dir}: the run failed ({summary['error']}); nothing to replay")
-    m = mujoco.MjModel.from_xml_path(str(run_dir / "model.xml"))
+        raise RunFailed(f"{run_dir}: the run failed ({summary['error']}); nothing to replay")
+    m = read_model(run_dir / "model.xml")
     d = mujoco.MjData(m)
-    with np.load(run_dir / "poses.npz") as f:
-        times, qpos = f["time_s"], f["qpos"]
-    sig = read_signals(run_dir / "signals.parquet")
+    poses = read_poses(run_dir / "poses.npz", m.nq)
+    times, qpos = poses["time_s"], poses["qpos"]
+    sig = read_signals(run_dir / "signals.parquet", signal_columns())
+    road_surface = _road_mesh(summary, run_dir)
     rec = rr.RecordingStream(app_id, recording_id=f"{run_dir.parent.name}/{run_dir.name}")
     if spawn:
         rec.spawn()
@@ -133,7 +136,7 @@ def record_run(run_dir: Path, rrd: Path | None = None, spawn: bool = False, app_
         rec.save(rrd)
     rec.send_blueprint(blueprint())
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    _log_mesh(rec, "world/road", _road_mesh(summary), (0.45, 0.45, 0.45, 1.0))
+    _log_mesh(rec, "world/road", road_surface, (0.45, 0.45, 0.45, 1.0))
     meshes = car_meshes(m)
     for body, parts in meshes.items():
         for i, (mesh, rgba) in enumerate(parts):
@@ -154,7 +157,7 @@ def record_run(run_dir: Path, rrd: Path | None = None, spawn: bool = False, app_
             pos[k, j] = d.xpos[m.body(body).id]
             quat[k, j] = d.xquat[m.body(body).id]
         for j, c in enumerate(CORNERS):
-            hubs[k, j] = d.site_xpos[m.site(f"{c}_hub").id]
+            hubs[k, j] = d.site_xpos[m.site(corner_part(c, HUB)).id]
     timeline = rr.TimeColumn("sim_time", duration=times)
     for j, body in enumerate(bodies):
         xyzw = quat[:, j][:, [1, 2, 3, 0]]  # MuJoCo w-first, rerun x-first
@@ -191,3 +194,26 @@ def run_folders(path: Path) -> list[Path]:
     if (path / "summary.json").exists():
         return [path]
     return sorted(p.parent for p in path.glob("*/summary.json"))
+
+
+def replay_folder(run_dir: Path, save: Path | None = None, spawn: bool = False) -> list[Path | None]:
+    """Recordings of a run folder (``save`` = the .rrd) or of every run of a sweep folder
+    (``save`` = a folder for one .rrd per run; default: ``replay.rrd`` in each run folder).
+    Returns the files written."""
+    run_dir = Path(run_dir)
+    runs = run_folders(run_dir)
+    if not runs:
+        raise InputError(f"RUN_DIR {run_dir}: no finished run (summary.json) here or one level below")
+    sweep = len(runs) > 1 or runs[0] != run_dir
+    app_id = f"{APP_ID}-sweep-{run_dir.resolve().name}" if sweep else APP_ID
+    written = []
+    for folder in runs:
+        if save is None:
+            target = folder / "replay.rrd"
+        elif sweep:
+            Path(save).mkdir(parents=True, exist_ok=True)
+            target = Path(save) / f"{folder.name}.rrd"
+        else:
+            target = Path(save)
+        written.append(record_run(folder, target, spawn=spawn, app_id=app_id))
+    return written

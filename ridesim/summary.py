@@ -9,46 +9,62 @@ from dataclasses import asdict
 
 import numpy as np
 
-import ridesim
 from ridesim import comfort
 from ridesim.names import AXLE_CORNERS, CORNERS, POINTS, point_az_wk, susp_defl, tire_fz
 from ridesim.params import Vehicle
-from ridesim.simulate import SimConfig, SimResult
+from ridesim.sim.config import SimConfig
+from ridesim.sim.result import SimResult
+from ridesim.version import __version__
 from roads.courses import Road
+from roads.spec import RoadSpec
+
+# sim.config in summary.json holds every setting but these two, which the contract places at
+# the top (speed_kmh) and in sim (tire_model); config_from_summary puts them back
+_CONFIG_ELSEWHERE = ("speed_kmh", "tyre_model")
 
 
 def versions() -> dict[str, str]:
+    """Versions of ridesim and of the libraries that change its numbers."""
     import mujoco
     import scipy
 
-    return {"ridesim": ridesim.__version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
+    return {"ridesim": __version__, "mujoco": mujoco.__version__, "numpy": np.__version__,
             "scipy": scipy.__version__, "python": platform.python_version()}
 
 
-def road_spec(road: Road) -> dict:
-    return dict(road.meta)
-
-
-def config_key(vehicle: Vehicle, road: Road, cfg: SimConfig) -> str:
+def config_key(vehicle: Vehicle, road_spec: RoadSpec, cfg: SimConfig) -> str:
     """Hash of everything that changes a run's result (used to reuse finished runs)."""
-    blob = json.dumps({"vehicle": vehicle.model_dump(mode="json"), "road": road_spec(road),
-                       "sim": asdict(cfg), "version": ridesim.__version__}, sort_keys=True)
+    blob = json.dumps({"vehicle": vehicle.model_dump(mode="json"), "road": asdict(road_spec),
+                       "sim": asdict(cfg), "version": __version__}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def build_summary(result: SimResult, vehicle: Vehicle, road: Road, cfg: SimConfig) -> dict:
+def config_from_summary(summary: dict) -> SimConfig:
+    """The SimConfig a summary was made with."""
+    stored = dict(summary["sim"]["config"])
+    stored.update(speed_kmh=summary["speed_kmh"], tyre_model=summary["sim"]["tire_model"])
+    return SimConfig.from_dict(stored)
+
+
+def build_summary(result: SimResult, vehicle: Vehicle, road: Road, cfg: SimConfig,
+                  road_spec: RoadSpec | None = None) -> dict:
+    """summary.json of a run (CONTRACT.md): inputs, settings, point and axle metrics,
+    objectives f1..f12 and constraints. ``road_spec`` (stored as ``road_spec``) lets
+    ``ridesim run --from`` and replay rebuild the road exactly."""
+    config = {k: v for k, v in asdict(cfg).items() if k not in _CONFIG_ELSEWHERE}
     out = {
         "ok": result.ok,
         "error": result.error,
-        "ridesim_version": ridesim.__version__,
+        "ridesim_version": __version__,
         "versions": versions(),
-        "config_key": config_key(vehicle, road, cfg),
+        "config_key": config_key(vehicle, road_spec, cfg) if road_spec is not None else None,
         "speed_kmh": cfg.speed_kmh,
         "vehicle": vehicle.model_dump(mode="json"),
-        "road": road_spec(road),
+        "road": dict(road.meta),
+        "road_spec": asdict(road_spec) if road_spec is not None else None,
         "sim": {"timestep_s": cfg.timestep_s, "tire_model": cfg.tyre_model,
                 "wall_time_s": result.wall_time_s, "build_time_s": result.build_time_s,
-                "steps": result.steps, "output_rate_hz": result.fs_hz, "config": asdict(cfg),
+                "steps": result.steps, "output_rate_hz": result.fs_hz, "config": config,
                 "placement": result.placement},
         "points": None, "axles": None, "objectives": None, "constraints": None,
     }

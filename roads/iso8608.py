@@ -51,9 +51,15 @@ def coherence(n: np.ndarray, track_m: float) -> np.ndarray:
     return np.clip(rho, 0.0, 1.0)
 
 
-def time_psd(f_hz: np.ndarray, iso_class: str, speed_mps: float) -> np.ndarray:
-    """Temporal PSD at speed v: G_q(f) = Gd(n0) n0^2 v / f^2 (m^2/Hz)."""
-    return ISO_CLASSES[check_class(iso_class)] * N0**2 * speed_mps / np.asarray(f_hz) ** 2
+def time_psd(f_hz, iso_class: str, speed_mps: float, band: tuple[float, float] | None = BAND) -> np.ndarray:
+    """One-sided temporal displacement PSD of one track at speed v (m^2/Hz):
+    G_q(f) = Gd(n0) n0^2 v / f^2, zero outside the spatial band (None: unlimited)."""
+    f = np.asarray(f_hz, dtype=float)
+    g = ISO_CLASSES[check_class(iso_class)] * N0**2 * speed_mps / f**2
+    if band is None:
+        return g
+    n = f / speed_mps
+    return np.where((n >= band[0]) & (n <= band[1]), g, 0.0)
 
 
 def two_track_profile(

@@ -7,8 +7,8 @@ import time
 
 import numpy as np
 
-from ridesim.build import build_car
 from ridesim.linear import LinearCar, batch_rms, random_road_rms
+from ridesim.model.build import build_car
 from ridesim.params import load_vehicle
 
 

@@ -15,7 +15,8 @@ from mujoco import rollout
 
 from ridesim.optimize import LocalRunner, StudySpec, evaluate_designs
 from ridesim.params import load_vehicle
-from ridesim.simulate import _prepare_follower, plan_run
+from ridesim.sim.couplings import follower
+from ridesim.sim.plan import plan_run
 
 
 def timed(fn):
@@ -30,7 +31,7 @@ def main():
     evaluate_designs(spec, designs[:2])  # warm the caches of this process
     serial = min(timed(lambda: evaluate_designs(spec, designs)) for _ in range(2)) / len(designs)
     # parts of one evaluation: simulation (native), everything else (Python, serial)
-    from ridesim.simulate import simulate
+    from ridesim.sim.simulate import simulate
     from ridesim.summary import build_summary
 
     road_ = spec.road.build()
@@ -57,9 +58,9 @@ def main():
     plan = plan_run(spec.vehicle, road, spec.config)
     n = int(round(plan["t_end_s"] / spec.config.timestep_s)) + 1
     t = np.arange(n) * spec.config.timestep_s
-    from ridesim.build import build_car
+    from ridesim.model.build import build_car
 
-    preps = [_prepare_follower(spec.vehicle_for(x), road, spec.config, t, plan,
+    preps = [follower.prepare(spec.vehicle_for(x), road, spec.config, t, plan,
                                build_car(spec.vehicle_for(x))) for x in designs]
     models = [p.car.model for p in preps]
     datas = [mujoco.MjData(models[0]) for _ in range(2)]

@@ -16,7 +16,7 @@ import numpy as np
 from mujoco import rollout
 
 from ridesim.params import load_vehicle
-from ridesim.simulate import SimConfig, simulate
+from ridesim.sim.simulate import SimConfig, simulate
 from roads import make_course
 
 SEVEN_DOF = """<mujoco><option timestep="0.001" integrator="implicitfast"><flag contact="disable"/></option>

@@ -7,7 +7,7 @@ Run: python scripts/compare_tyre_models.py   (about 10 s)
 """
 
 from ridesim.params import load_vehicle
-from ridesim.simulate import SimConfig, simulate
+from ridesim.sim.simulate import SimConfig, simulate
 from ridesim.summary import build_summary
 from roads import make_course
 from roads.obstacles import obstacle

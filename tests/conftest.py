@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import functools
+import os
 
 import mujoco
 import numpy as np
 import pytest
 
-from ridesim.build import build_car, flat_road_ctrl
+from ridesim.model.build import build_car, flat_road_ctrl
 from ridesim.params import load_vehicle
 
 
@@ -33,3 +34,13 @@ def step_flat(car, seconds: float):
         mujoco.mj_step(m, d)
         log.append(d.sensordata.copy())
     return d, np.array(log)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _work_in_a_temporary_folder(tmp_path_factory):
+    """Run every test (and the subprocesses it starts) outside the repository, so nothing a
+    run leaves in its working folder (MUJOCO_LOG.TXT on a warning) lands in the checkout."""
+    old = os.getcwd()
+    os.chdir(tmp_path_factory.mktemp("cwd"))
+    yield
+    os.chdir(old)

@@ -15,12 +15,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from ridesim.build import build_car
 from ridesim.cli import app
 from ridesim.errors import InputError, RunFailed
+from ridesim.io.readers import read_signals
+from ridesim.model.build import build_car
 from ridesim.params import load_vehicle
-from ridesim.simulate import SimConfig, simulate
-from ridesim.store import read_signals
+from ridesim.sim.simulate import SimConfig, simulate
 from roads import make_course
 from roads.errors import RoadError
 
@@ -220,8 +220,8 @@ def test_dask_worker_killed_mid_run(tmp_path):
 
     from distributed import Client, LocalCluster
 
-    from ridesim.evalstore import EvalStore
     from ridesim.optimize import Settings, StudySpec, run_optimization
+    from ridesim.optimize.store import EvalStore
 
     spec = StudySpec(load_vehicle("baseline"))
     reference = run_optimization(spec, Settings(pop=8, gens=2, seed=5, workers=2), tmp_path / "ref", progress=False)

@@ -19,9 +19,10 @@ from ridesim.linear import (
     solve_dissipative,
     time_response,
 )
-from ridesim.modes import multibody_modes
+from ridesim.model.modes import multibody_modes
 from ridesim.names import CORNERS, POINTS
-from ridesim.simulate import SimConfig, road_inputs, simulate
+from ridesim.sim.road_input import enveloped_inputs
+from ridesim.sim.simulate import SimConfig, simulate
 from roads import make_course
 from roads.iso8608 import two_track_profile
 from roads.obstacles import obstacle
@@ -141,7 +142,7 @@ def test_small_inputs_match_mujoco(lin, case, speed):
     res = simulate(car.vehicle, road, cfg, car=car)
     assert res.ok, res.error
     t = np.arange(res.steps) * cfg.timestep_s
-    inputs = road_inputs(car.vehicle, road, cfg, t, res.placement["front_axle_start_m"])
+    inputs = enveloped_inputs(car.vehicle, road, cfg.speed_mps, t, res.placement["front_axle_start_m"])
     heights = np.vstack([inputs[c][0] for c in CORNERS]) - res.placement["road_offset_m"]
     rates = np.vstack([inputs[c][1] for c in CORNERS])
     y = time_response(lin, cfg.timestep_s, heights, rates)

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from conftest import cached_car, step_flat
 
-from ridesim.build import compile_xml, lever_rule_loads, static_tyre_loads
-from ridesim.mjcf import render
-from ridesim.modes import multibody_modes
-from ridesim.names import CORNERS, FRONT_CORNERS, POINTS
+from ridesim.model.build import compile_xml
+from ridesim.model.mjcf import render
+from ridesim.model.modes import multibody_modes
+from ridesim.model.report import lever_rule_loads, static_tyre_loads
+from ridesim.names import AXLE_CORNERS, CORNERS, POINTS
 
 DESIGN_CORNERS = [
     ("baseline", ()),
@@ -36,7 +37,7 @@ def test_static_loads_equal_statics(baseline_car):
     d, _ = step_flat(car, 0.5)
     loads = static_tyre_loads(car.model, d)
     lever = lever_rule_loads(car.model, d, car.vehicle)
-    eq18 = {c: car.vehicle.static_corner_load_n("front" if c in FRONT_CORNERS else "rear") for c in CORNERS}
+    eq18 = {c: car.vehicle.static_corner_load_n("front" if c in AXLE_CORNERS["front"] else "rear") for c in CORNERS}
     for c in CORNERS:
         assert loads[c] == pytest.approx(lever[c], rel=0.01)
         # eq 18 with all unsprung mass at the wheel centres: link masses partly carried by

@@ -14,7 +14,7 @@ import pytest
 
 from ridesim.optimize import Settings, StudySpec, run_optimization
 from ridesim.params import load_vehicle
-from ridesim.simulate import SimConfig
+from ridesim.sim.config import SimConfig
 
 SMALL = ["--pop", "12", "--gens", "3", "--seed", "7"]
 
@@ -124,7 +124,7 @@ def test_failures_penalised_and_infeasible_region_avoided(tmp_path):
     vehicle = load_vehicle("baseline", ["rear.limit_travel_m=0.04"])
     spec = StudySpec(vehicle, config=SimConfig(speed_kmh=30.0, max_airborne_s=0.125))
     summary = run_optimization(spec, Settings(pop=10, gens=3, seed=3, workers=2), tmp_path, progress=False)
-    from ridesim.evalstore import EvalStore
+    from ridesim.optimize.store import EvalStore
 
     store = EvalStore(tmp_path / "evaluations.sqlite")
     evals = store.all()

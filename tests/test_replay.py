@@ -5,10 +5,10 @@ import sys
 
 import numpy as np
 import pytest
+from helpers.rrd import read_rrd, recording_ids
 
+from ridesim.io.readers import read_signals
 from ridesim.names import CORNERS, POINTS
-from ridesim.rrd_read import read_rrd, recording_ids
-from ridesim.store import read_signals
 
 MAX_RRD_BYTES = 8_000_000  # documented bound for a 30 km/h bump run (README)
 

@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 from conftest import cached_car
 
+from ridesim.io.readers import read_signals
 from ridesim.names import CORNERS, POINTS, signal_columns
 from ridesim.params import load_vehicle
-from ridesim.simulate import SimConfig, simulate
-from ridesim.store import read_signals
+from ridesim.sim.simulate import SimConfig, simulate
 from ridesim.summary import build_summary
 from roads import make_course
 

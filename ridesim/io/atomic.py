@@ -1,4 +1,4 @@
-"""Run folders and atomic file writes (a killed run never leaves a complete-looking half file)."""
+"""Atomic file writes and folder locks (a killed writer never leaves a complete-looking half file)."""
 
 from __future__ import annotations
 
@@ -8,6 +8,8 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from ridesim.errors import InputError
 
 
 def _atomic(path: Path, write: Callable[[Path], None]) -> None:
@@ -24,10 +26,6 @@ def _atomic(path: Path, write: Callable[[Path], None]) -> None:
         raise
 
 
-class FolderBusy(RuntimeError):
-    pass
-
-
 class folder_lock:
     """Exclusive lock on an output folder: a second job on the same folder is refused."""
 
@@ -36,8 +34,6 @@ class folder_lock:
 
     def __enter__(self):
         import fcntl
-
-        from ridesim.errors import InputError
 
         self.fh = open(self.path, "w")
         try:
@@ -52,6 +48,12 @@ class folder_lock:
 
         fcntl.flock(self.fh, fcntl.LOCK_UN)
         self.fh.close()
+
+
+def remove_stale_temporaries(folder: Path) -> None:
+    """Remove the temporary files of a writer that was killed."""
+    for stale in Path(folder).glob(".*.tmp*"):
+        stale.unlink(missing_ok=True)
 
 
 def write_text_atomic(path: Path, text: str) -> None:
@@ -77,50 +79,8 @@ def _json_default(obj):
     raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
 
 
-def write_signals(path: Path, signals: dict) -> None:
-    """signals.parquet, one row per output sample (columns per CONTRACT.md)."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    table = pa.table({k: pa.array(v) for k, v in signals.items()})
-    _atomic(path, lambda p: pq.write_table(table, p, compression="zstd"))
-
-
-def read_signals(path: Path) -> dict:
-    import pyarrow.parquet as pq
-
-    table = pq.read_table(path)
-    return {name: table.column(name).to_numpy() for name in table.column_names}
-
-
-def read_summary(folder: Path) -> dict | None:
-    """The run's summary.json, or None if the run never finished."""
-    path = Path(folder) / "summary.json"
-    if not path.exists():
-        return None
-    try:
-        return json.loads(path.read_text())
-    except json.JSONDecodeError:
-        return None
-
-
-def write_run(folder: Path, result, summary: dict, plots: bool = True) -> None:
-    """A run folder; summary.json is written last, so its presence marks a complete run."""
+def write_npz_atomic(path: Path, arrays: dict) -> None:
+    """A compressed .npz of named arrays."""
     import numpy as np
 
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "summary.json").unlink(missing_ok=True)  # not complete until rewritten
-    for stale in folder.glob(".*.tmp*"):  # temporary files of a writer that was killed
-        stale.unlink(missing_ok=True)
-    if result.car is not None:
-        write_text_atomic(folder / "model.xml", result.car.xml)
-    if result.ok:
-        write_signals(folder / "signals.parquet", result.signals)
-        if result.poses:
-            _atomic(folder / "poses.npz", lambda p: np.savez_compressed(p, **result.poses))
-        if plots:
-            from ridesim.plots import run_plots
-
-            run_plots(result, summary, folder / "plots")
-    write_json_atomic(folder / "summary.json", summary)
+    _atomic(path, lambda p: np.savez_compressed(p, **arrays))

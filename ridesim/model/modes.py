@@ -14,8 +14,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from ridesim.build import BuiltCar, flat_road_ctrl
-from ridesim.names import CORNERS
+from ridesim.model.build import BuiltCar, flat_road_ctrl
+from ridesim.model.kinematics import arm_dof
+from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNERS, WHEEL_SPIN, corner_part
 
 
 @dataclass(frozen=True)
@@ -25,16 +26,12 @@ class Mode:
     damping_ratio: float
 
 
-def _arm_dof(m: mujoco.MjModel, corner: str) -> int:
-    j = m.joint(f"{corner}_lower_arm" if corner in ("fl", "fr") else f"{corner}_trailing_arm")
-    return int(j.dofadr[0])
-
-
-def _mode_coordinates(m: mujoco.MjModel) -> dict[str, list[int]]:
-    coords = {"heave": [m.joint("body_z").dofadr[0]], "pitch": [m.joint("body_pitch").dofadr[0]],
-              "roll": [m.joint("body_roll").dofadr[0]]}
-    coords["front_axle"] = [_arm_dof(m, "fl"), _arm_dof(m, "fr")]
-    coords["rear_axle"] = [_arm_dof(m, "rl"), _arm_dof(m, "rr")]
+def _mode_coordinates(car: BuiltCar) -> dict[str, list[int]]:
+    m = car.model
+    coords = {name: [m.joint(BODY_JOINTS[key]).dofadr[0]]
+              for name, key in (("heave", "z"), ("pitch", "pitch"), ("roll", "roll"))}
+    for axle, corners in AXLE_CORNERS.items():
+        coords[f"{axle}_axle"] = [arm_dof(m, car.vehicle, c) for c in corners]
     return coords
 
 
@@ -50,12 +47,12 @@ def multibody_modes(car: BuiltCar, max_hz: float = 40.0) -> list[Mode]:
     mujoco.mjd_transitionFD(m, d, 1e-6, True, a, None, None, None)
     lam, vec = np.linalg.eig(a)
     s = np.log(lam.astype(complex)) / m.opt.timestep
-    coords = _mode_coordinates(m)
+    coords = _mode_coordinates(car)
     # generalised velocities of the mode, weighted by the mass matrix diagonal (kinetic energy)
     mass = np.zeros((nv, nv))
     mujoco.mj_fullM(m, d, mass)
-    drive = m.joint("body_x").dofadr[0]
-    spins = [m.joint(f"{c}_wheel_spin").dofadr[0] for c in CORNERS]
+    drive = m.joint(BODY_JOINTS["x"]).dofadr[0]
+    spins = [m.joint(corner_part(c, WHEEL_SPIN)).dofadr[0] for c in CORNERS]
     modes = []
     for k in range(len(s)):
         f = abs(s[k]) / (2 * np.pi)
@@ -67,13 +64,11 @@ def multibody_modes(car: BuiltCar, max_hz: float = 40.0) -> list[Mode]:
         score = {name: energy[idx].sum() for name, idx in coords.items()}
         name = max(score, key=score.get)
         if name.endswith("_axle"):
-            # wheels of an axle move together (hop) or against each other (tramp); the arms'
-            # hinge angles have the same sign for the same wheel travel at the rear (shared
-            # +y axis) and opposite signs at the front (mirrored axes)
+            # wheels of an axle move together (hop) or against each other (tramp): the arm
+            # angles divided by each arm's angle per wheel rise give the wheel travels
             left, right = (v[i] for i in coords[name])
-            same = np.real(left * np.conj(right)) > 0
-            if name == "front_axle":
-                same = not same
+            gl, gr = (car.kinematics[c].arm_angle_per_m for c in AXLE_CORNERS[name[: -len("_axle")]])
+            same = np.real((left / gl) * np.conj(right / gr)) > 0
             name = f"{name}_{'hop' if same else 'tramp'}"
         modes.append(Mode(name, float(f), float(-s[k].real / abs(s[k]))))
     return sorted(modes, key=lambda mo: mo.frequency_hz)

@@ -14,11 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ridesim.optimize import CONSTRAINT_NAMES, OBJECTIVE_NAMES, VARIABLES, objective_matrix
-from ridesim.store import write_json_atomic, write_text_atomic
-
-UNITS = {"spring_rate_n_per_m": "N/m", "damper_n_s_per_m": "N s/m", "vertical_stiffness_n_per_m": "N/m",
-         "twist_beam_torsion_n_m_per_rad": "N m/rad"}
+from ridesim.io.atomic import write_json_atomic, write_text_atomic
+from ridesim.names import CONSTRAINT_NAMES, DESIGN_VARIABLES, OBJECTIVE_NAMES, OBJECTIVE_UNITS
+from ridesim.optimize.problem import objective_matrix
 
 
 def _csv(rows: list[dict]) -> str:
@@ -30,14 +28,20 @@ def _csv(rows: list[dict]) -> str:
 
 
 def _parameter(spec, name: str, factor: float) -> float:
-    section, key = VARIABLES[name]
-    return float(getattr(getattr(spec.vehicle, section), key)) * factor
+    var = DESIGN_VARIABLES[name]
+    return float(getattr(getattr(spec.vehicle, var.section), var.key)) * factor
+
+
+def _unit_suffix(unit: str) -> str:
+    return unit.replace(" ", "").replace("/", "_per_")
 
 
 def write_results(out: Path, spec, settings, result, baseline, history, store, evaluator) -> dict:
+    """pareto.csv, best.json (the compromise and how it compares), comparison.csv, history.json
+    and the plots; returns the best.json content."""
     from pymoo.mcdm.pseudo_weights import PseudoWeights
 
-    from ridesim.plots import optimisation_plots
+    from ridesim.plots.optimisation import optimisation_plots
 
     xs = np.atleast_2d(result.X) if result.X is not None else np.empty((0, len(spec.variables)))
     evals = evaluator(xs) if xs.size else []
@@ -45,8 +49,8 @@ def write_results(out: Path, spec, settings, result, baseline, history, store, e
     rows = []
     for e in evals:
         row = {name: x for name, x in zip(spec.variables, e.x)}
-        row.update({f"{name}_{UNITS[VARIABLES[name][1]].replace(' ', '').replace('/', '_per_')}":
-                    _parameter(spec, name, x) for name, x in zip(spec.variables, e.x)})
+        row.update({f"{name}_{_unit_suffix(DESIGN_VARIABLES[name].unit)}": _parameter(spec, name, x)
+                    for name, x in zip(spec.variables, e.x)})
         row.update({o: e.objectives.get(o) for o in OBJECTIVE_NAMES})
         row.update({c: e.constraints.get(c) for c in CONSTRAINT_NAMES})
         rows.append(row)
@@ -85,14 +89,13 @@ def write_results(out: Path, spec, settings, result, baseline, history, store, e
         }
         comp = []
         for name, x in zip(spec.variables, best.x):
-            unit = UNITS[VARIABLES[name][1]]
+            unit = DESIGN_VARIABLES[name].unit
             before, after = _parameter(spec, name, 1.0), _parameter(spec, name, x)
             comp.append({"item": name, "unit": unit, "before": before, "after": after,
                          "change_percent": 100.0 * (after / before - 1.0)})
-        units = {"f9": "-", "f10": "-", "f11": "m", "f12": "m"}
         for o in OBJECTIVE_NAMES:
             if baseline.ok:
-                comp.append({"item": o, "unit": units.get(o, "m/s^2"),
+                comp.append({"item": o, "unit": OBJECTIVE_UNITS[o],
                              "before": baseline.objectives[o], "after": best.objectives[o],
                              "change_percent": changes.get(o)})
         write_text_atomic(out / "comparison.csv", _csv(comp))

@@ -1,10 +1,11 @@
 """Tyre coupling "contact": MuJoCo geometric contact of tyre geometry with the road surface.
 
-The reference coupling of the runner issue. Each tyre is a sphere of the unloaded radius
-(never a cylinder on a heightfield, MUJOCO_NOTES) in frictionless normal contact (condim 1;
-the drive holds the speed, so no traction is needed and the bump's longitudinal force still
-acts through the tilted contact normal). The road is a plane plus the obstacle as an exact
-convex mesh, so a tyre has one contact per surface it touches.
+The rigid-disc reference coupling. Each tyre is a sphere of the unloaded radius (never a
+cylinder on a heightfield, MUJOCO_NOTES) in rolling contact with friction (condim 3,
+friction 1): the wheel spins freely on its hub, friction makes it roll without slip, and
+the obstacle's longitudinal force reaches the wheel centre through the contact as on a real
+tyre (the drive servo holds the body's speed). The road is a plane plus the obstacle as an
+exact convex mesh, so a tyre has one contact per surface it touches.
 
 Why not a heightfield: on a 5 mm heightfield a sphere makes 24-50 contacts, each with the
 full stiffness, so the tyre's stiffness depends on the contact count (measured: static
@@ -22,12 +23,15 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ridesim.build import build_car
 from ridesim.errors import InputError
-from ridesim.mjcf import wheel_centres
-from ridesim.names import CORNERS
+from ridesim.model.build import build_car
+from ridesim.names import CORNERS, DRIVE, TYRE, TYRE_CONTACT, corner_part
+from ridesim.sim.couplings.base import Prepared, initial_data
 
+NAME = "contact"
+DESCRIPTION = "rigid sphere of the unloaded radius in MuJoCo contact with the road (smooth roads only)"
 CONTACT_SOLIMP = [0.01, 0.01, 0.001, 0.5, 2.0]
+CONTACT_CONDIM = 3
 
 
 def obstacle_mesh(obs, half_width_m: float = 2.5, depth_m: float = 0.01) -> np.ndarray:
@@ -43,14 +47,16 @@ def obstacle_mesh(obs, half_width_m: float = 2.5, depth_m: float = 0.01) -> np.n
     return np.array(pts)
 
 
-def prepare_contact(vehicle, road, cfg, t, plan):
-    from ridesim.simulate import Prepared, initial_data
-
+def prepare(vehicle, road, cfg, t, plan, car=None) -> Prepared:
+    """Car with the road plane and obstacle in its scene, state and controls."""
+    if car is not None:
+        raise InputError("car: the contact coupling builds its own car (its model holds the road); "
+                         "pass car=None")
     if road.meta.get("iso_class"):
         raise InputError(
             "tyre_model contact: runs on smooth roads only (flat course, or bump course with "
             "--iso-class none); a rough road needs a heightfield, whose many contacts make the "
-            "tyre stiffness wrong (see ridesim/contact_tyre.py)"
+            "tyre stiffness wrong (see ridesim/sim/couplings/contact.py)"
         )
     obs = road.obstacle()
     if obs is not None and obs.shape == "pothole":
@@ -63,23 +69,23 @@ def prepare_contact(vehicle, road, cfg, t, plan):
         "plane_pos": [length / 2, 0.0, 0.0],
         "mesh": obstacle_mesh(obs).ravel().tolist() if obs is not None else None,
     }
-    contact = {"type": "sphere", "size": [r0], "solref": [-1.0, -1.0], "solimp": CONTACT_SOLIMP}
-    car = build_car(vehicle, timestep_s=cfg.timestep_s, tyre_model="contact", start_x=s0,
+    contact = {"type": "sphere", "size": [r0], "solref": [-1.0, -1.0], "solimp": CONTACT_SOLIMP,
+               "condim": CONTACT_CONDIM}
+    car = build_car(vehicle, timestep_s=cfg.timestep_s, tyres="contact", start_x=s0,
                     contact=contact, road_contact=road_contact)
     m = car.model
     _calibrate(m, car, vehicle)
     d = initial_data(car, cfg.speed_mps)
-    d.ctrl[m.actuator("drive").id] = cfg.speed_mps
+    d.ctrl[m.actuator(DRIVE).id] = cfg.speed_mps
     mujoco.mj_forward(m, d)
     n = t.size
     control = np.zeros((n, m.nu))
-    control[:, m.actuator("drive").id] = cfg.speed_mps
-    wc = wheel_centres(vehicle)
+    control[:, m.actuator(DRIVE).id] = cfg.speed_mps
+    wc = vehicle.wheel_centres()
     road_z = {c: np.interp(s0 + wc[c][0] + cfg.speed_mps * t, road.x_m, road.track(wc[c][1]))
               for c in CORNERS}
     # the contact sensor reports the force on the tyre's partner: the load is its negative
-    return Prepared(car, d, control, mujoco.mjtState.mjSTATE_CTRL, road_z, "{corner}_tyre_contact",
-                    -1.0, 2, 0.0)
+    return Prepared(car, d, control, mujoco.mjtState.mjSTATE_CTRL, road_z, TYRE_CONTACT, -1.0, 2, 0.0)
 
 
 def _calibrate(m: mujoco.MjModel, car, vehicle) -> None:
@@ -89,10 +95,10 @@ def _calibrate(m: mujoco.MjModel, car, vehicle) -> None:
     mujoco.mj_forward(m, d)
     k_t, c_t = vehicle.tyre.vertical_stiffness_n_per_m, vehicle.tyre.vertical_damping_n_s_per_m
     for corner in CORNERS:
-        gid = m.geom(f"{corner}_tyre").id
+        gid = m.geom(corner_part(corner, TYRE)).id
         rows = [d.contact[i].efc_address for i in range(d.ncon)
                 if gid in (d.contact[i].geom1, d.contact[i].geom2)]
         if not rows:
-            raise RuntimeError(f"{corner} tyre does not touch the road at the static pose")
+            raise InputError(f"{corner} tyre does not touch the road at the static pose (contact coupling)")
         a = float(d.efc_diagA[rows[0]])
         m.geom_solref[gid] = [-k_t * a, -c_t * a]

@@ -13,9 +13,16 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
+from ridesim.errors import InputError
+
+COLUMNS = {"evaluations": ["key", "x", "ok", "error", "objectives", "constraints", "wall_s", "created"],
+           "sessions": ["id", "started", "finished", "simulations"]}
+
 
 @dataclass
 class Evaluation:
+    """One design's result: objectives and constraints, or the reason it failed."""
+
     key: str
     x: list[float]
     ok: bool
@@ -26,9 +33,35 @@ class Evaluation:
 
 
 class EvalStore:
+    """The evaluation store of one optimisation folder (an existing file is checked first)."""
+
     def __init__(self, path: Path):
         self.path = Path(path)
-        self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+        existed = self.path.exists() and self.path.stat().st_size > 0
+        try:
+            self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
+            if existed:
+                self._check()
+            self._open()
+        except sqlite3.DatabaseError as exc:
+            raise InputError(f"{self.path}: not a readable ridesim evaluation store ({exc})") from None
+
+    def _check(self) -> None:
+        """A truncated, corrupted or foreign database is refused before anything is written."""
+        ok = self.db.execute("PRAGMA quick_check").fetchone()[0]
+        if ok != "ok":
+            raise InputError(f"{self.path}: the evaluation store is corrupted ({ok})")
+        for table, cols in COLUMNS.items():
+            found = [r[1] for r in self.db.execute(f"PRAGMA table_info({table})").fetchall()]
+            if found != cols:
+                raise InputError(f"{self.path}: not a ridesim evaluation store (table {table}: {found})")
+        for (x, obj, con) in self.db.execute("SELECT x, objectives, constraints FROM evaluations"):
+            try:
+                json.loads(x), json.loads(obj), json.loads(con)
+            except (TypeError, json.JSONDecodeError):
+                raise InputError(f"{self.path}: the evaluation store holds corrupted rows") from None
+
+    def _open(self) -> None:
         self.db.execute("PRAGMA journal_mode=WAL")
         self.db.execute("PRAGMA synchronous=NORMAL")
         self.db.execute(
@@ -42,6 +75,7 @@ class EvalStore:
         self.session = self.db.execute("INSERT INTO sessions (started) VALUES (?)", (time.time(),)).lastrowid
 
     def get_many(self, keys: list[str]) -> dict[str, Evaluation]:
+        """The stored evaluations among ``keys``."""
         out = {}
         for i in range(0, len(keys), 500):
             chunk = keys[i : i + 500]
@@ -65,16 +99,20 @@ class EvalStore:
         return bool(cur.rowcount)
 
     def count(self) -> int:
+        """Number of stored evaluations."""
         return self.db.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
 
     def sessions(self) -> list[tuple[int, int]]:
+        """(session id, simulations run in it) for every invocation."""
         return self.db.execute("SELECT id, simulations FROM sessions ORDER BY id").fetchall()
 
     def all(self) -> list[Evaluation]:
+        """Every stored evaluation, oldest first."""
         rows = self.db.execute("SELECT key FROM evaluations ORDER BY created").fetchall()
         found = self.get_many([r[0] for r in rows])
         return [found[r[0]] for r in rows]
 
     def close(self) -> None:
+        """Mark this session finished and close the database."""
         self.db.execute("UPDATE sessions SET finished = ? WHERE id = ?", (time.time(), self.session))
         self.db.close()

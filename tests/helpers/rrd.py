@@ -1,5 +1,5 @@
-"""Read a rerun .rrd back (tests and tools). The only place that knows rerun's read-back API,
-which has changed three times (load_recording was removed in 0.29; 0.41 has RrdReader)."""
+"""Test helper: read rerun recordings back with rerun 0.41 RrdReader (the reading API changed three
+times: load_recording was removed in 0.29). Not part of the package: only the tests read recordings."""
 
 from __future__ import annotations
 

@@ -1,0 +1,1 @@
+"""Files: atomic writes and locks (atomic), checked readers (readers), run folders (runfolder)."""

@@ -1,0 +1,120 @@
+"""Checked readers of every file ridesim reads back.
+
+A missing, truncated, corrupted or foreign file raises ``InputError`` (exit 2) with a
+message that names the file and what is wrong; nothing is written by a failed read.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ridesim.errors import InputError
+
+
+def _exists(path: Path, what: str) -> Path:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: missing ({what})")
+    return path
+
+
+def read_json(path: Path, what: str, required: tuple[str, ...] = ()) -> dict[str, Any]:
+    """A JSON object with the given top-level keys."""
+    path = _exists(path, what)
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: not a valid {what} (truncated or corrupted JSON: {exc})") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: not a {what} (expected a JSON object)")
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise InputError(f"{path}: not a {what} (missing keys {missing})")
+    return data
+
+
+SUMMARY_KEYS = ("ok", "speed_kmh", "vehicle", "road", "sim")
+
+
+def read_summary(path: Path) -> dict[str, Any]:
+    """A run's summary.json (a run folder or the file itself)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "summary.json"
+    data = read_json(path, "ridesim summary.json", SUMMARY_KEYS)
+    if not isinstance(data["sim"], dict) or not isinstance(data["vehicle"], dict):
+        raise InputError(f"{path}: not a ridesim summary.json (sim and vehicle must be tables)")
+    return data
+
+
+def finished_summary(folder: Path) -> dict[str, Any] | None:
+    """The summary of a finished run, or None where the run never finished (absent or unreadable:
+    summary.json is written last, so a partial one means the run must be redone)."""
+    try:
+        return read_summary(Path(folder) / "summary.json")
+    except InputError:
+        return None
+
+
+def read_signals(path: Path, columns: list[str] | None = None) -> dict[str, np.ndarray]:
+    """signals.parquet as named columns (all of ``columns`` must be present, of equal length)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = _exists(path, "signals.parquet")
+    try:
+        table = pq.read_table(path)
+    except (pa.ArrowException, OSError) as exc:
+        raise InputError(f"{path}: not a readable Parquet file ({type(exc).__name__}: {exc})") from None
+    missing = [c for c in columns or [] if c not in table.column_names]
+    if missing:
+        raise InputError(f"{path}: not a ridesim signals file (missing columns {missing[:4]})")
+    try:
+        out = {name: table.column(name).to_numpy() for name in table.column_names}
+    except (pa.ArrowException, ValueError) as exc:
+        raise InputError(f"{path}: corrupted column data ({exc})") from None
+    for name, col in out.items():
+        if col.dtype.kind != "f":
+            raise InputError(f"{path}: column {name} is not numeric")
+    return out
+
+
+def read_npz(path: Path, what: str, keys: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Named arrays of an .npz (no pickled objects are ever loaded)."""
+    path = _exists(path, what)
+    try:
+        with np.load(path, allow_pickle=False) as f:
+            missing = [k for k in keys if k not in f.files]
+            if missing:
+                raise InputError(f"{path}: not a {what} (missing arrays {missing})")
+            return {k: np.asarray(f[k]) for k in keys}
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
+        raise InputError(f"{path}: not a readable {what} (truncated or corrupted: {type(exc).__name__})") from None
+
+
+def read_poses(path: Path, nq: int | None = None) -> dict[str, np.ndarray]:
+    """poses.npz of a run: ``time_s`` (n) and ``qpos`` (n x nq), finite."""
+    arrays = read_npz(path, "ridesim poses.npz", ("time_s", "qpos"))
+    t, q = arrays["time_s"], arrays["qpos"]
+    if t.ndim != 1 or q.ndim != 2 or q.shape[0] != t.shape[0] or (nq is not None and q.shape[1] != nq):
+        raise InputError(f"{path}: poses do not fit the model (time {t.shape}, qpos {q.shape}, nq {nq})")
+    if not (np.isfinite(t).all() and np.isfinite(q).all()):
+        raise InputError(f"{path}: poses hold non-finite values")
+    return arrays
+
+
+def read_model(path: Path):
+    """A compiled MuJoCo model from a run's model.xml."""
+    import mujoco
+
+    path = _exists(path, "model.xml")
+    try:
+        return mujoco.MjModel.from_xml_string(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"{path}: not a valid MuJoCo model ({first})") from None

@@ -1,0 +1,1 @@
+"""The multibody car: MJCF rendering, suspension modules, linkage analysis, build, modes."""

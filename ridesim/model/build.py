@@ -1,0 +1,213 @@
+"""Build a simulation-ready car: render, compile, derive preloads and ratios, find equilibrium.
+
+Steps (each checked by tests):
+1. render with an analytic first guess and compile;
+2. linkage ratios at the design pose from the constraint Jacobian (the admissible motion of
+   each corner is the null space of its loop-closure rows): spring/damper installation
+   ratios, effective wheel rates and damping, effective unsprung masses;
+3. spring preloads from virtual work so that the design pose carries the static tyre loads;
+4. settle on a flat road, correct the preloads by the remaining spring-length error, render
+   again; the result sits at design ride height.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field, replace
+
+import mujoco
+import numpy as np
+
+from ridesim.errors import InputError, RunFailed
+from ridesim.model.kinematics import CornerKinematics, arm_dof, corner_kinematics
+from ridesim.model.mjcf import ROAD_POINT_DEPTH_M, Preload, render
+from ridesim.model.report import static_tyre_loads, vehicle_report
+from ridesim.model.suspensions import suspension_of
+from ridesim.names import BODY_JOINTS, CORNER_AXLE, CORNERS, DRIVE, TYRE, WHEEL_REL, corner_part
+from ridesim.params import GRAVITY, Vehicle
+
+
+@dataclass
+class BuiltCar:
+    """A compiled car at design ride height, with what the post-processing needs."""
+
+    vehicle: Vehicle
+    xml: str
+    model: mujoco.MjModel
+    timestep_s: float
+    tyres: str  # "tendon" (road-following couplings) or "contact"
+    kinematics: dict[str, CornerKinematics]
+    preload: Preload
+    qpos_eq: np.ndarray  # static equilibrium on a flat road
+    static_loads_n: dict[str, float] = field(default_factory=dict)  # tyre loads at qpos_eq
+    wheel_rel_z0: dict[str, float] = field(default_factory=dict)  # hub height in the body frame at qpos_eq
+    info: dict = field(default_factory=dict)
+    build_time_s: float = 0.0
+
+
+def compile_xml(xml: str) -> mujoco.MjModel:
+    """Compile MJCF text; a model MuJoCo refuses is bad input (the vehicle's numbers)."""
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:  # mujoco reports XML and model errors as ValueError
+        raise InputError(f"model does not compile: {exc}") from None
+
+
+def _analytic_preload(vehicle: Vehicle, kin: dict[str, CornerKinematics] | None) -> Preload:
+    forces, ratios, gains = {}, {}, {}
+    for corner in CORNERS:
+        axle = CORNER_AXLE[corner]
+        load = vehicle.static_corner_load_n(axle)
+        if kin is None:
+            ratio, m_w = 1.0, vehicle.unsprung.corner_mass_kg(axle)
+        else:
+            ratio, m_w = kin[corner].spring_ratio, kin[corner].unsprung_weight_mass_kg
+            gains[corner] = kin[corner].arm_angle_per_m
+        # virtual work along the corner's motion: F_spring * ratio = F_tyre - g * sum m_i dz_i
+        forces[corner] = (load - GRAVITY * m_w) / ratio
+        ratios[corner] = ratio
+    return Preload(forces, ratios, gains)
+
+
+def flat_road_ctrl(m: mujoco.MjModel, vehicle: Vehicle, speed_mps: float = 0.0) -> np.ndarray:
+    """Controls of a road-following car standing (or driving) on a flat road at z = 0."""
+    ctrl = np.zeros(m.nu)
+    for corner in CORNERS:
+        ctrl[m.actuator(corner_part(corner, TYRE)).id] = ROAD_POINT_DEPTH_M + vehicle.tyre.unloaded_radius_m
+    if m.nu > 4:
+        ctrl[m.actuator(DRIVE).id] = speed_mps
+    return ctrl
+
+
+def settle(m: mujoco.MjModel, vehicle: Vehicle, seconds: float = 3.0) -> mujoco.MjData:
+    """Static equilibrium on a flat road: step with extra body and wheel damping, no speed."""
+    d = mujoco.MjData(m)
+    saved = m.dof_damping.copy()
+    total_mass = vehicle.body.sprung_mass_kg + vehicle.unsprung.total_mass_kg
+    for key in ("z", "pitch", "roll"):
+        dof = int(m.joint(BODY_JOINTS[key]).dofadr[0])
+        m.dof_damping[dof] += 4.0 * total_mass * 2 * np.pi  # about critical for 1-2 Hz modes
+    for corner in CORNERS:
+        m.dof_damping[arm_dof(m, vehicle, corner)] += 200.0
+    try:
+        d.ctrl[:] = flat_road_ctrl(m, vehicle)
+        for _ in range(int(seconds / m.opt.timestep)):
+            mujoco.mj_step(m, d)
+    finally:
+        m.dof_damping[:] = saved
+    if not np.isfinite(d.qpos).all() or any(w.number for w in d.warning):
+        raise RunFailed(
+            f"static equilibrium diverged at timestep {m.opt.timestep} s (the step is too large "
+            "for this design's stiffest mode)"
+        )
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(m, d)
+    return d
+
+
+def _corrected_preload(m, d, vehicle: Vehicle, preload: Preload) -> Preload:
+    """Shift each spring's preload by its length error at equilibrium (exact for linear springs)."""
+    forces = dict(preload.spring_force_n)
+    d0 = mujoco.MjData(m)
+    mujoco.mj_forward(m, d0)
+    for corner in CORNERS:
+        k = vehicle.axle(CORNER_AXLE[corner]).spring_rate_n_per_m
+        spring = suspension_of(vehicle, CORNER_AXLE[corner]).spring
+        design = spring.design_length(m, corner)
+        design = spring.length(m, d0, corner) if design is None else design
+        extra_compression = design - spring.length(m, d, corner)
+        forces[corner] += k * extra_compression
+    return Preload(forces, preload.spring_ratio, preload.arm_angle_per_m)  # design positions
+
+
+CANONICAL_SPRING_N_PER_M = 2.0e4  # springs and dampers used for the geometry stage
+CANONICAL_DAMPER_N_S_PER_M = 1.0e3
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """What does not depend on the spring rates and damper values of a vehicle."""
+
+    kinematics: dict[str, CornerKinematics]  # with the canonical spring rates
+    preload: Preload  # static spring forces, ratios, equilibrium spring positions
+    qpos_eq: np.ndarray
+
+
+def _canonical(vehicle: Vehicle) -> Vehicle:
+    """The vehicle with fixed spring rates and damper values (its geometry stage's key)."""
+    values = {"spring_rate_n_per_m": CANONICAL_SPRING_N_PER_M, "damper_n_s_per_m": CANONICAL_DAMPER_N_S_PER_M}
+    return vehicle.model_copy(update={"front": vehicle.front.model_copy(update=values),
+                                      "rear": vehicle.rear.model_copy(update=values)})
+
+
+@functools.lru_cache(maxsize=16)
+def _geometry_stage(canonical_json: str, timestep_s: float) -> Geometry:
+    """Kinematics, static spring forces and the equilibrium pose (about 0.13 s; cached).
+
+    Spring rates do not change them: the static spring forces follow from the loads and the
+    linkage, and a spring whose reference is set to q_eq + F/k holds the same pose for any k.
+    """
+    vehicle = Vehicle.model_validate_json(canonical_json)
+    kw = dict(timestep_s=timestep_s)
+    m0 = compile_xml(render(vehicle, _analytic_preload(vehicle, None), **kw))
+    preload = _analytic_preload(vehicle, corner_kinematics(m0, vehicle))
+    m1 = compile_xml(render(vehicle, preload, **kw))
+    preload = _corrected_preload(m1, settle(m1, vehicle), vehicle, preload)
+    m2 = compile_xml(render(vehicle, preload, **kw))
+    kin = corner_kinematics(m2, vehicle, preload.spring_force_n)
+    d_eq = settle(m2, vehicle)
+    forces, len_eq = {}, {}
+    for c in CORNERS:
+        spring = suspension_of(vehicle, CORNER_AXLE[c]).spring
+        len_eq[c] = spring.length(m2, d_eq, c)
+        forces[c] = spring.spring_force(m2, d_eq, c)
+    preload = Preload(forces, preload.spring_ratio, preload.arm_angle_per_m, len_eq)
+    return Geometry(kin, preload, d_eq.qpos.copy())
+
+
+def build_car(
+    vehicle: Vehicle,
+    *,
+    timestep_s: float = 0.001,
+    tyres: str = "tendon",
+    start_x: float = 0.0,
+    contact: dict | None = None,
+    road_contact: dict | None = None,
+) -> BuiltCar:
+    """Render and compile the car in static equilibrium at design ride height.
+
+    ``tyres``, ``contact`` and ``road_contact`` are passed to ridesim.model.mjcf.render (the
+    tyre couplings choose them). The geometry stage is shared by every vehicle that differs only in its springs and
+    dampers (a design sweep or an optimisation), so such a build costs a render and a
+    compile (a few ms) and gives exactly the same model as a build from scratch.
+    """
+    t0 = time.perf_counter()
+    geo = _geometry_stage(_canonical(vehicle).model_dump_json(), float(timestep_s))
+    kin = {}
+    for c in CORNERS:
+        axle = vehicle.axle(CORNER_AXLE[c])
+        base = geo.kinematics[c]
+        k_r2 = axle.spring_rate_n_per_m * base.spring_ratio**2
+        geometric = base.wheel_rate_n_per_m - CANONICAL_SPRING_N_PER_M * base.spring_ratio**2
+        kin[c] = replace(base, wheel_rate_n_per_m=k_r2 + geometric,
+                         wheel_damping_n_s_per_m=axle.damper_n_s_per_m * base.damper_ratio**2)
+    kw = dict(timestep_s=timestep_s, start_x=start_x)
+    xml_follow = render(vehicle, geo.preload, **kw)
+    m_follow = compile_xml(xml_follow)
+    d_eq = mujoco.MjData(m_follow)
+    d_eq.qpos[:] = geo.qpos_eq
+    d_eq.ctrl[:] = flat_road_ctrl(m_follow, vehicle)
+    mujoco.mj_forward(m_follow, d_eq)
+    if tyres == "tendon":
+        xml, model = xml_follow, m_follow
+    else:
+        xml = render(vehicle, geo.preload, tyres=tyres, contact=contact, road_contact=road_contact, **kw)
+        model = compile_xml(xml)
+    car = BuiltCar(vehicle, xml, model, timestep_s, tyres, kin, geo.preload, geo.qpos_eq.copy())
+    car.static_loads_n = static_tyre_loads(m_follow, d_eq)
+    car.wheel_rel_z0 = {c: float(d_eq.sensordata[m_follow.sensor(corner_part(c, WHEEL_REL)).adr[0] + 2])
+                        for c in CORNERS}
+    car.info = vehicle_report(vehicle, car.kinematics, car.preload, m_follow, d_eq)
+    car.build_time_s = time.perf_counter() - t0
+    return car

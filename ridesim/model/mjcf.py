@@ -1,0 +1,129 @@
+"""Render the MJCF car from the Jinja templates in ``vehicle_mjcf`` (structure) and a vehicle (numbers).
+
+The context built here (with each suspension module's corner context) is the only place where
+vehicle numbers become model geometry; the templates hold structure only. Every body frame
+is axis-aligned with the world at the design pose (wheels at the static tyre deflection,
+suspension at design ride height), so positions are plain vector differences.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import jinja2
+import numpy as np
+
+from ridesim import names
+from ridesim.model.suspensions import suspension_of
+from ridesim.params import GRAVITY, Vehicle
+
+ROAD_POINT_DEPTH_M = 10.0  # road points sit this far below the road: the tyre tendon stays vertical
+TYRE_KINDS = ("tendon", "contact")  # how the tyres meet the road in the rendered model
+
+
+@dataclass(frozen=True)
+class Preload:
+    """Static spring forces and linkage ratios the templates need (from ridesim.model.build)."""
+
+    spring_force_n: dict[str, float]  # per corner, along the spring axis
+    spring_ratio: dict[str, float] = field(default_factory=dict)  # d(spring compression)/d(wheel z)
+    arm_angle_per_m: dict[str, float] = field(default_factory=dict)  # d(arm angle)/d(wheel z)
+    # spring length (a joint spring: its coordinate) at which spring_force_n acts, at static
+    # equilibrium; the design length where absent
+    spring_length_eq: dict[str, float] = field(default_factory=dict)
+
+
+def _fmt(value) -> str:
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    return " ".join(f"{x:.10g}" for x in arr)
+
+
+@functools.lru_cache(maxsize=1)
+def _env() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("vehicle_mjcf", ""),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=False,
+        lstrip_blocks=False,
+        autoescape=False,
+    )
+    env.filters["v"] = _fmt
+    return env
+
+
+def render(
+    vehicle: Vehicle,
+    preload: Preload,
+    *,
+    timestep_s: float = 0.001,
+    tyres: str = "tendon",
+    rig: bool = False,
+    start_x: float = 0.0,
+    contact: dict | None = None,
+    road_contact: dict | None = None,
+) -> str:
+    """Render the complete MJCF model as a string.
+
+    Args:
+        vehicle: validated parameters; each axle's ``suspension`` picks its template.
+        preload: static spring forces and linkage ratios (ridesim.model.build computes them).
+        timestep_s: integration step; the loop-closure softness is tied to it (2 dt).
+        tyres: ``tendon`` (road-following tyre tendons driven by road points) or ``contact``
+            (MuJoCo contact of tyre geoms ``contact`` with the road ``road_contact``: a plane
+            and an optional convex obstacle mesh; see ridesim/sim/couplings/contact.py).
+        rig: weld the body to the world (suspension rig for kinematics tests).
+        start_x: world x of the front axle at t = 0.
+    """
+    if tyres not in TYRE_KINDS:
+        raise ValueError(f"tyres = {tyres!r}: allowed {TYRE_KINDS}")
+    wc = vehicle.wheel_centres(start_x)
+    cog = vehicle.cog_position(start_x)
+    b = vehicle.body
+    total_mass = b.sprung_mass_kg + vehicle.unsprung.total_mass_kg
+    k_t, c_t = vehicle.tyre.vertical_stiffness_n_per_m, vehicle.tyre.vertical_damping_n_s_per_m
+    points = [
+        {"name": p, "acc_sensor": names.point_acc_sensor(p),
+         "pos": np.asarray(getattr(vehicle.points, p)) + [start_x, 0, 0] - cog}
+        for p in names.POINTS
+    ]
+    tyre_ctx = [
+        {
+            "names": names.corner_names(c),
+            "road_pos": [wc[c][0], wc[c][1], -ROAD_POINT_DEPTH_M],
+            "k": k_t,
+            "c": c_t,
+            "force_max": 1.0e6,
+        }
+        for c in names.CORNERS
+    ]
+    axles = []
+    for axle, corners in names.AXLE_CORNERS.items():
+        suspension = suspension_of(vehicle, axle)
+        ctx = [suspension.corner_context(vehicle, axle, c, wc[c], cog, preload, contact) for c in corners]
+        axles.append(suspension.axle_context(vehicle, axle, ctx))
+    ctx = {
+        "name": vehicle.name,
+        "n": {"body": names.BODY, **{j: j for j in names.BODY_JOINTS.values()}, "drive": names.DRIVE,
+              "body_vx": names.BODY_VX_SENSOR},
+        "timestep": timestep_s,
+        "gravity": GRAVITY,
+        "memory": "4M",
+        "loop_solref": 2.0 * timestep_s,
+        "tyre_kind": tyres,
+        "rig": rig,
+        "road_contact": road_contact,
+        "body": {
+            "pos": cog,
+            "mass": b.sprung_mass_kg,
+            "inertia": b.inertia_kg_m2,
+            "shell_pos": [-0.5 * b.wheelbase_m + b.cog_to_front_axle_m, 0.0, 0.25],
+            "shell_size": [0.5 * b.wheelbase_m + 0.8, 0.85, 0.55],
+        },
+        "points": points,
+        "axles": axles,
+        "tyres": tyre_ctx,
+        # speed servo time constant m/kv = 5 ms: holds the speed within 1 % over the bump
+        "drive_kv": 200.0 * total_mass,
+    }
+    return _env().get_template("car.xml.j2").render(**ctx)

@@ -1,0 +1,125 @@
+"""What every suspension module provides, and the helpers they share.
+
+A suspension type is a module with one ``Suspension`` object: its template
+(``vehicle_mjcf/suspensions/<type>.xml.j2`` with the macros ``bodies``, ``tendons`` and
+``equalities``, each taking one axle), the names of its parts (generated here from the corner
+and the part), and its kinematic hooks: which joints carry the corner's motion, which
+equalities close its loops, which hinge carries the travel stops, and which model elements
+are its spring and its damper. The build (ridesim.model.build, kinematics) is generic over
+these hooks; no suspension-type branch exists outside the suspension modules.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ridesim.names import corner_names, corner_part, corner_side
+
+
+@dataclass(frozen=True)
+class Element:
+    """A force element of a corner: a ``joint`` (its coordinate is the length) or a ``tendon``."""
+
+    kind: str
+    part: str
+
+    def name(self, corner: str) -> str:
+        return corner_part(corner, self.part)
+
+    def design_length(self, m: mujoco.MjModel, corner: str) -> float | None:
+        """Length at the design pose (qpos0): a joint's 0, a tendon's geometric length (None)."""
+        return 0.0 if self.kind == "joint" else None
+
+    def length(self, m: mujoco.MjModel, d: mujoco.MjData, corner: str) -> float:
+        if self.kind == "joint":
+            return float(d.qpos[m.joint(self.name(corner)).qposadr[0]])
+        return float(d.ten_length[m.tendon(self.name(corner)).id])
+
+    def rate(self, m: mujoco.MjModel, d: mujoco.MjData, qvel: np.ndarray, corner: str) -> float:
+        """d(length)/dt for generalised velocity ``qvel`` (d must hold mj_forward at that qvel
+        for a tendon)."""
+        if self.kind == "joint":
+            return float(qvel[int(m.joint(self.name(corner)).dofadr[0])])
+        return float(d.ten_velocity[m.tendon(self.name(corner)).id])
+
+    def spring_force(self, m: mujoco.MjModel, d: mujoco.MjData, corner: str) -> float:
+        """Spring force (+ compression) = stiffness * (reference length - length)."""
+        if self.kind == "joint":
+            j = m.joint(self.name(corner))
+            return float(m.jnt_stiffness[j.id] * (m.qpos_spring[j.qposadr[0]] - d.qpos[j.qposadr[0]]))
+        t = m.tendon(self.name(corner))
+        return float(m.tendon_stiffness[t.id] * (m.tendon_lengthspring[t.id][0] - d.ten_length[t.id]))
+
+
+class Suspension:
+    """Base of the suspension types (see the module docstring); subclasses set the hooks."""
+
+    kind: str = ""
+    template: str = ""
+    joints: tuple[str, ...] = ()  # joints of the corner's own motion; the first is the arm hinge
+    loop_equalities: tuple[str, ...] = ()
+    parts: tuple[str, ...] = ()  # every named part of the template (bodies, joints, sites, tendons)
+    spring: Element = Element("joint", "")
+    damper: Element = Element("joint", "")
+
+    @property
+    def arm(self) -> str:
+        """The hinge that carries the bump and rebound stops."""
+        return self.joints[0]
+
+    def names(self, corner: str) -> dict[str, str]:
+        """MJCF names of a corner's parts (the templates read them from here)."""
+        return corner_names(corner) | {p: corner_part(corner, p) for p in self.parts}
+
+    def corner_context(self, vehicle, axle: str, corner: str, wc, cog, preload, contact) -> dict:
+        raise NotImplementedError
+
+    def axle_context(self, vehicle, axle: str, corners: list[dict]) -> dict:
+        """Template context of one axle (default: its corners)."""
+        return {"template": self.template, "corners": corners}
+
+    def axle_report(self, vehicle, axle: str, kinematics) -> dict:
+        """Extra entries of this axle in vehicle.json; ``antiroll_rate_n_per_m`` is read by the
+        linear model (an equivalent spring between the two wheel centres)."""
+        return {"antiroll_rate_n_per_m": 0.0}
+
+    def spring_free_length(self, preload, corner: str, design_length: float, rate: float) -> float:
+        """Unloaded spring length (or joint reference) that holds the static spring force."""
+        return preload.spring_length_eq.get(corner, design_length) + preload.spring_force_n[corner] / rate
+
+
+# --- helpers for the corner contexts --------------------------------------------------------
+
+
+def mirror(p, side: float) -> np.ndarray:
+    return np.array([p[0], side * p[1], p[2]], dtype=float)
+
+
+def hardpoints_in_world(hardpoints, wheel_centre, corner: str) -> dict[str, np.ndarray]:
+    """Left-side hardpoints (relative to the wheel centre) placed at a corner, mirrored if right."""
+    side = corner_side(corner)
+    return {k: wheel_centre + mirror(getattr(hardpoints, k), side) for k in type(hardpoints).model_fields}
+
+
+def box_inertia(mass: float, size: float) -> list[float]:
+    return [mass * size * size / 6.0] * 3
+
+
+def wheel_context(vehicle, mass: float) -> dict:
+    r, w = vehicle.tyre.unloaded_radius_m, vehicle.tyre.width_m
+    # rim-and-tyre ring: about 0.6 of a solid disc's polar inertia
+    iyy = 0.6 * 0.5 * mass * r * r
+    ixx = mass * (3 * r * r + w * w) / 12.0
+    return {"wheel_mass": mass, "wheel_inertia": [ixx, iyy, ixx], "tyre_size": [r, w / 2]}
+
+
+def stop_range(gain: float | None, axle) -> list[float] | None:
+    """Arm-hinge range for the jounce and rebound travel at the wheel (unlimited until the
+    hinge's angle per wheel travel is known)."""
+    if gain is None:
+        return None
+    ends = [-axle.rebound_travel_m * gain, axle.limit_travel_m * gain]
+    return sorted(ends)

@@ -1,0 +1,74 @@
+"""MacPherson strut (one module per suspension type; template suspensions/macpherson.xml.j2).
+
+Lower control arm on a hinge, knuckle on the lower ball joint, strut rod sliding in the tube
+clamped to the knuckle and closed to the body at the top mount (connect equality), tie rod
+as a fixed-length tendon. Spring (with preload) and damper act along the strut axis as the
+slide joint's stiffness and damping.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ridesim.model.suspensions.base import (
+    Element,
+    Suspension,
+    box_inertia,
+    hardpoints_in_world,
+    stop_range,
+    wheel_context,
+)
+
+
+class MacPherson(Suspension):
+    kind = "macpherson"
+    template = "suspensions/macpherson.xml.j2"
+    joints = ("lower_arm", "ball_joint", "strut")
+    loop_equalities = ("top_mount", "tie_rod")
+    parts = ("lower_arm", "knuckle", "ball_joint", "strut_rod", "strut", "strut_top", "tie_rod", "tie_rod_inner",
+             "tie_rod_outer", "top_mount")
+    spring = Element("joint", "strut")
+    damper = Element("joint", "strut")
+
+    def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
+        fa = vehicle.axle(axle)
+        P = hardpoints_in_world(fa.hardpoints, wc, corner)
+        m_corner = vehicle.unsprung.corner_mass_kg(axle)
+        hinge = P["lca_rear"] - P["lca_front"]
+        strut = P["strut_top"] - P["strut_lower"]
+        knuckle_com = (P["lca_outer"] + P["strut_lower"] + wc) / 3.0
+        arm_mass = fa.arm_mass_share * m_corner
+        knuckle_mass = fa.knuckle_mass_share * m_corner
+        return {
+            "names": self.names(corner),
+            "arm_pos": P["lca_front"] - cog,
+            "arm_axis": hinge / np.linalg.norm(hinge),
+            # bump and rebound stops on the arm hinge (its subtree inertia makes the stop stiff)
+            "arm_range": stop_range(preload.arm_angle_per_m.get(corner), fa),
+            "arm_rear": hinge,
+            "arm_com": (P["lca_front"] + P["lca_rear"] + P["lca_outer"]) / 3.0 - P["lca_front"],
+            "arm_mass": arm_mass,
+            "arm_inertia": box_inertia(arm_mass, 0.3),
+            "knuckle_pos": P["lca_outer"] - P["lca_front"],
+            "knuckle_com": knuckle_com - P["lca_outer"],
+            "knuckle_mass": knuckle_mass,
+            "knuckle_inertia": box_inertia(knuckle_mass, 0.25),
+            "strut_lower": P["strut_lower"] - P["lca_outer"],
+            "tube_top": P["strut_lower"] + 0.55 * strut - P["lca_outer"],
+            "rod_pos": P["strut_top"] - P["lca_outer"],
+            "rod_bottom": -0.5 * strut,
+            "strut_axis": strut / np.linalg.norm(strut),
+            "spring_rate": fa.spring_rate_n_per_m,
+            "springref": self.spring_free_length(preload, corner, 0.0, fa.spring_rate_n_per_m),
+            "damper": fa.damper_n_s_per_m,
+            "rod_mass": fa.strut_rod_mass_kg,
+            "wheel_pos": wc - P["lca_outer"],
+            "tie_outer": P["tie_rod_outer"] - P["lca_outer"],
+            "tie_inner": P["tie_rod_inner"] - cog,
+            "top_pos": P["strut_top"] - cog,
+            "contact": contact,
+            **wheel_context(vehicle, fa.wheel_mass_share * m_corner),
+        }
+
+
+SUSPENSION = MacPherson()

@@ -1,0 +1,72 @@
+"""Twist-beam (torsion-beam) axle (template suspensions/twist_beam.xml.j2).
+
+Two trailing arms hinged at the body bushings, spring and damper as spatial tendons between
+arm and body along their own axes, and the beam's torsional compliance as a fixed tendon
+q_left - q_right with the beam's torsion stiffness: parallel travel does not load it,
+one-sided travel twists it and so loads the other side too.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ridesim.model.suspensions.base import (
+    Element,
+    Suspension,
+    box_inertia,
+    hardpoints_in_world,
+    stop_range,
+    wheel_context,
+)
+from ridesim.names import TWIST_BEAM
+
+
+class TwistBeam(Suspension):
+    kind = "twist_beam"
+    template = "suspensions/twist_beam.xml.j2"
+    joints = ("trailing_arm",)
+    parts = ("trailing_arm", "spring", "damper", "spring_lower", "spring_upper", "damper_lower", "damper_upper")
+    spring = Element("tendon", "spring")
+    damper = Element("tendon", "damper")
+
+    def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
+        ra = vehicle.axle(axle)
+        P = hardpoints_in_world(ra.hardpoints, wc, corner)
+        m_corner = vehicle.unsprung.corner_mass_kg(axle)
+        pivot = P["arm_pivot"]
+        spring_len = float(np.linalg.norm(P["spring_upper"] - P["spring_lower"]))
+        arm_mass = ra.arm_mass_share * m_corner
+        wheel_rel = wc - pivot
+        return {
+            "names": self.names(corner),
+            "arm_pos": pivot - cog,
+            "arm_range": stop_range(preload.arm_angle_per_m.get(corner), ra),
+            "arm_com": 0.5 * wheel_rel,
+            "arm_mass": arm_mass,
+            "arm_inertia": box_inertia(arm_mass, 0.35),
+            "wheel_pos": wheel_rel,
+            "beam_from": P["spring_lower"] - pivot,
+            "beam_to": np.array([P["spring_lower"][0], 0.0, P["spring_lower"][2]]) - pivot,
+            "spring_lower": P["spring_lower"] - pivot,
+            "spring_upper": P["spring_upper"] - cog,
+            "damper_lower": P["damper_lower"] - pivot,
+            "damper_upper": P["damper_upper"] - cog,
+            "spring_rate": ra.spring_rate_n_per_m,
+            "spring_free_length": self.spring_free_length(preload, corner, spring_len, ra.spring_rate_n_per_m),
+            "damper": ra.damper_n_s_per_m,
+            "contact": contact,
+            **wheel_context(vehicle, ra.wheel_mass_share * m_corner),
+        }
+
+    def axle_context(self, vehicle, axle, corners) -> dict:
+        return super().axle_context(vehicle, axle, corners) | {
+            "beam": {"name": TWIST_BEAM, "stiffness": vehicle.axle(axle).twist_beam_torsion_n_m_per_rad}}
+
+    def axle_report(self, vehicle, axle, kinematics) -> dict:
+        g = abs(kinematics.arm_angle_per_m)
+        # the beam as an equivalent anti-roll spring between the two wheel centres
+        rate = vehicle.axle(axle).twist_beam_torsion_n_m_per_rad * g * g
+        return {"antiroll_rate_n_per_m": rate, "twist_beam_antiroll_rate_n_per_m": rate}
+
+
+SUSPENSION = TwistBeam()

@@ -1,0 +1,130 @@
+"""The optimisation problem: what one design evaluation computes, and the pymoo problem.
+
+A design is a vector of factors on the design variables (ridesim.names.DESIGN_VARIABLES);
+its evaluation runs the runner on the bump course and returns the study's objectives
+f1..f12 and the travel constraints. A failed simulation gets the finite penalty on every
+objective and a violated constraint, so the optimisation goes on.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from pymoo.core.problem import Problem
+
+from ridesim.errors import InputError
+from ridesim.names import CONSTRAINT_NAMES, DESIGN_VARIABLES, OBJECTIVE_NAMES, STUDY_VARIABLES
+from ridesim.optimize.store import Evaluation
+from ridesim.params import Vehicle, apply_scale, validate
+from ridesim.sim.config import SimConfig
+from ridesim.sim.simulate import simulate
+from ridesim.summary import build_summary
+from ridesim.version import __version__
+from roads.spec import RoadSpec
+
+PENALTY = 1.0e3  # objective value of a failed simulation (finite, far above any real one)
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """Everything that defines what one design evaluation computes."""
+
+    vehicle: Vehicle
+    road: RoadSpec = RoadSpec()
+    config: SimConfig = SimConfig(speed_kmh=30.0)
+    variables: tuple[str, ...] = STUDY_VARIABLES
+    lower: float = 0.5
+    upper: float = 2.0
+    objectives: tuple[str, ...] = OBJECTIVE_NAMES
+
+    def check(self) -> StudySpec:
+        for v in self.variables:
+            if v not in DESIGN_VARIABLES:
+                raise InputError(f"--variables: {v!r} unknown (allowed {', '.join(DESIGN_VARIABLES)})")
+        if len(set(self.variables)) != len(self.variables) or not self.variables:
+            raise InputError("--variables: give each variable once, at least one")
+        for o in self.objectives:
+            if o not in OBJECTIVE_NAMES:
+                raise InputError(f"--objectives: {o!r} unknown (allowed f1..f12)")
+        if len(self.objectives) < 2:
+            raise InputError("--objectives: at least two objectives")
+        if not (0.05 <= self.lower < self.upper <= 20.0):
+            raise InputError(f"--bounds {self.lower},{self.upper}: need 0.05 <= lower < upper <= 20")
+        self.config.validate()
+        if self.road.course != "bump":
+            raise InputError("optimisation objectives f1..f8 need the bump course (--course bump)")
+        apply_scale(self.vehicle.model_dump(mode="json"), {v: 1.0 for v in self.variables})  # the car has them
+        return self
+
+    def result_key(self) -> str:
+        """Hash of everything but the design vector and the objective subset."""
+        blob = json.dumps({"vehicle": self.vehicle.model_dump(mode="json"), "road": asdict(self.road),
+                           "config": asdict(self.config), "variables": self.variables,
+                           "version": __version__}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()
+
+    def design_key(self, x) -> str:
+        exact = [float(v).hex() for v in x]  # bit-exact: a design is stored once
+        return hashlib.sha256((self.result_key() + json.dumps(exact)).encode()).hexdigest()[:32]
+
+    def vehicle_for(self, x) -> Vehicle:
+        """The vehicle of one design vector (factors on the preset's values)."""
+        raw = apply_scale(self.vehicle.model_dump(mode="json"),
+                          {name: float(f) for name, f in zip(self.variables, x)})
+        return validate(raw, source="design")
+
+
+def evaluate_designs(spec: StudySpec, xs: list[list[float]]) -> list[Evaluation]:
+    """Simulate designs (runs in workers): the runner's objectives and constraints."""
+    road = spec.road.build()
+    out = []
+    for x in xs:
+        t0 = time.perf_counter()
+        key = spec.design_key(x)
+        try:
+            vehicle = spec.vehicle_for(x)
+            result = simulate(vehicle, road, spec.config)
+            summary = build_summary(result, vehicle, road, spec.config)
+        except Exception as exc:  # a design that cannot even be built is a failed evaluation
+            out.append(Evaluation(key, list(map(float, x)), False, f"{type(exc).__name__}: {exc}", {}, {},
+                                  time.perf_counter() - t0))
+            continue
+        if summary["ok"] and summary["objectives"] and all(np.isfinite(v) for v in summary["objectives"].values()):
+            out.append(Evaluation(key, list(map(float, x)), True, None, summary["objectives"],
+                                  summary["constraints"], time.perf_counter() - t0))
+        else:
+            out.append(Evaluation(key, list(map(float, x)), False, summary["error"] or "non-finite objectives",
+                                  {}, {}, time.perf_counter() - t0))
+    return out
+
+
+def objective_matrix(spec: StudySpec, evals: list[Evaluation]) -> tuple[np.ndarray, np.ndarray]:
+    """F (objectives, penalty for failures) and G (constraints, violated for failures)."""
+    f = np.array([[e.objectives[o] if e.ok else PENALTY for o in spec.objectives] for e in evals])
+    g = np.array([[e.constraints[c] if e.ok else 1.0 for c in CONSTRAINT_NAMES] for e in evals])
+    return f, g
+
+
+class SuspensionProblem(Problem):
+    """Vectorised pymoo problem; the evaluator (what simulates) is injected by the caller."""
+
+    def __init__(self, spec: StudySpec, evaluator=None):
+        n = len(spec.variables)
+        super().__init__(n_var=n, n_obj=len(spec.objectives), n_ieq_constr=len(CONSTRAINT_NAMES),
+                         xl=np.full(n, spec.lower), xu=np.full(n, spec.upper))
+        self.spec = spec
+        self.evaluator = evaluator
+
+    def _evaluate(self, x, out, *args, **kwargs):
+        if self.evaluator is None:
+            raise RuntimeError("no evaluator attached")
+        out["F"], out["G"] = objective_matrix(self.spec, self.evaluator(x))
+
+    def __getstate__(self):  # pymoo may deep-copy the problem: never copy the pool
+        state = self.__dict__.copy()
+        state["evaluator"] = None
+        return state

@@ -1,0 +1,73 @@
+"""How designs are evaluated: a pool of local processes (default) or a Dask cluster.
+
+Both take chunks of design vectors and yield lists of evaluations as chunks finish; the
+spec travels with each chunk (a few kB), so a worker needs nothing but the package.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+
+from ridesim.errors import InputError
+from ridesim.optimize.problem import StudySpec, evaluate_designs
+from ridesim.optimize.store import Evaluation
+
+
+class LocalRunner:
+    """Designs in a pool of local processes (no setup); chunks come back as they finish."""
+
+    def __init__(self, workers: int | None = None):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.workers = max(1, workers or os.cpu_count() or 1)
+        self.pool = None
+        if self.workers > 1:
+            self.pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def map(self, spec: StudySpec, chunks: list[list]) -> Iterator[list[Evaluation]]:
+        if self.pool is None:
+            for chunk in chunks:
+                yield evaluate_designs(spec, chunk)
+            return
+        from concurrent.futures import as_completed
+
+        futures = [self.pool.submit(evaluate_designs, spec, chunk) for chunk in chunks]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+
+    @property
+    def parallelism(self) -> int:
+        return self.workers
+
+
+class DaskRunner:
+    """Designs on an existing Dask distributed cluster (workers evaluate chunks)."""
+
+    def __init__(self, address: str):
+        from distributed import Client
+
+        try:
+            self.client = Client(address, timeout="20s")
+        except OSError as exc:
+            raise InputError(f"--scheduler {address}: cannot connect ({exc})") from None
+
+    def map(self, spec: StudySpec, chunks: list[list]) -> Iterator[list[Evaluation]]:
+        from distributed import as_completed
+
+        # the spec is a few kB: sent with each chunk (no scattered data whose release could race)
+        futures = [self.client.submit(evaluate_designs, spec, chunk, pure=False) for chunk in chunks]
+        for fut in as_completed(futures):
+            yield fut.result()
+
+    def close(self) -> None:
+        self.client.close()
+
+    @property
+    def parallelism(self) -> int:
+        return max(1, sum(w["nthreads"] for w in self.client.scheduler_info()["workers"].values()))

@@ -1,0 +1,200 @@
+"""Loading vehicles: preset or TOML file, ``base = "PRESET"``, ``--set`` overrides, ``--scale``.
+
+Errors are ``InputError`` messages that name the file, the field and the allowed range.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import tomllib
+from pydantic import ValidationError
+
+from ridesim.errors import InputError
+from ridesim.names import DESIGN_VARIABLES
+from ridesim.params.schema import Vehicle
+
+SCALE_RANGE = (0.05, 20.0)  # accepted range for a design-variable factor on the command line
+SUSPENSION_TAGS = ("macpherson", "double_wishbone", "twist_beam")
+MAX_BASE_DEPTH = 8  # a chain of `base =` files longer than this is refused (catches cycles)
+
+
+def _format_validation_error(err: ValidationError, source: str) -> str:
+    lines = [f"invalid vehicle parameters in {source}:"]
+    for e in err.errors():
+        # a discriminated union adds the suspension tag to the location: drop it, users
+        # write front.spring_rate_n_per_m
+        parts = [str(p) for p in e["loc"]]
+        if len(parts) > 2 and parts[0] in ("front", "rear") and parts[1] in SUSPENSION_TAGS:
+            del parts[1]
+        loc = ".".join(parts)
+        value = e.get("input")
+        shown = "" if isinstance(value, dict) else f" = {value!r}"
+        message = e["msg"]
+        if e["type"] == "union_tag_invalid":
+            message = f"unknown suspension type (allowed {e['ctx']['expected_tags']})"
+        lines.append(f"  {loc or '(top level)'}{shown}: {message}")
+    return "\n".join(lines)
+
+
+def preset_path(name: str) -> Path:
+    """Path of a shipped preset, e.g. ``baseline``."""
+    return Path(str(resources.files("vehicle_mjcf") / "presets" / f"{name}.toml"))
+
+
+def list_presets() -> list[str]:
+    """Names of the shipped presets."""
+    folder = resources.files("vehicle_mjcf") / "presets"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"vehicle: {path} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"vehicle: {path} is not a text (UTF-8) TOML file") from None
+    except OSError as exc:
+        raise InputError(f"vehicle: cannot read {path}: {exc.strerror}") from None
+
+
+def _merge(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
+    """``changes`` over ``base``, section by section (tables merge, values replace)."""
+    out = copy.deepcopy(base)
+    for key, value in changes.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def load_raw(vehicle: str, _depth: int = 0) -> dict[str, Any]:
+    """Read a preset name or a TOML file path into a plain dict, resolving ``base =``.
+
+    A file that starts with ``base = "baseline"`` (a preset name, or a path relative to the
+    file) holds only the keys that change; tables are merged key by key.
+    """
+    path = Path(vehicle)
+    if not (path.suffix == ".toml" and path.exists()):
+        if vehicle not in list_presets():
+            raise InputError(
+                f"vehicle: {vehicle!r} is neither a preset ({', '.join(list_presets())}) "
+                "nor an existing .toml file"
+            )
+        path = preset_path(vehicle)
+    raw = _read_toml(path)
+    base = raw.pop("base", None)
+    if base is None:
+        return raw
+    if not isinstance(base, str):
+        raise InputError(f"vehicle: {path}: base = {base!r} must be a preset name or a .toml path")
+    if _depth >= MAX_BASE_DEPTH:
+        raise InputError(f"vehicle: {path}: more than {MAX_BASE_DEPTH} nested `base =` files (a cycle?)")
+    relative = path.parent / base
+    target = str(relative) if base.endswith(".toml") and relative.exists() else base
+    return _merge(load_raw(target, _depth + 1), raw)
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare string; validation decides
+
+
+def apply_overrides(raw: dict[str, Any], overrides: list[str]) -> dict[str, Any]:
+    """Apply ``KEY=VALUE`` overrides with dotted keys (``front.spring_rate_n_per_m=25000``)."""
+    out = copy.deepcopy(raw)
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InputError(f"--set: expected KEY=VALUE, got {item!r}")
+        node = out
+        parts = key.strip().split(".")
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise InputError(f"--set: unknown parameter {key!r} (no section {part!r})")
+            node = node[part]
+        if parts[-1] not in node:
+            raise InputError(f"--set: unknown parameter {key!r}")
+        node[parts[-1]] = _parse_value(value.strip())
+    return out
+
+
+def parse_scale(items: list[str] | str | None) -> dict[str, float]:
+    """Parse ``front_spring=0.5,rear_damper=2`` (repeatable) into factors.
+
+    The names are the design variables of ``ridesim.names.DESIGN_VARIABLES``, the same
+    table that ``--vary`` and ``optimize --variables`` use.
+    """
+    if not items:
+        return {}
+    if isinstance(items, str):
+        items = [items]
+    factors: dict[str, float] = {}
+    for chunk in items:
+        for item in chunk.split(","):
+            if not item.strip():
+                continue
+            name, sep, value = item.partition("=")
+            name = name.strip()
+            if not sep or name not in DESIGN_VARIABLES:
+                raise InputError(
+                    f"--scale: {item!r}: expected NAME=FACTOR with NAME one of "
+                    f"{', '.join(DESIGN_VARIABLES)}"
+                )
+            try:
+                factor = float(value)
+            except ValueError:
+                raise InputError(f"--scale {name}: {value!r} is not a number") from None
+            lo, hi = SCALE_RANGE
+            if not (lo <= factor <= hi) or not math.isfinite(factor):
+                raise InputError(f"--scale {name} = {factor}: allowed range is [{lo}, {hi}]")
+            factors[name] = factor
+    return factors
+
+
+def apply_scale(raw: dict[str, Any], factors: dict[str, float]) -> dict[str, Any]:
+    """Multiply the parameters of the named design variables by their factors."""
+    out = copy.deepcopy(raw)
+    for name, factor in factors.items():
+        var = DESIGN_VARIABLES[name]
+        section = out.get(var.section)
+        if not isinstance(section, dict) or var.key not in section:
+            kind = section.get("suspension", "?") if isinstance(section, dict) else "?"
+            raise InputError(f"design variable {name}: this vehicle has no {var.section}.{var.key} "
+                             f"(its {var.section} suspension is {kind})")
+        section[var.key] = float(section[var.key]) * factor
+    return out
+
+
+def validate(raw: dict[str, Any], source: str = "vehicle") -> Vehicle:
+    """Validate a raw parameter dict; errors name every bad field and its allowed range."""
+    try:
+        return Vehicle.model_validate(raw)
+    except ValidationError as err:
+        raise InputError(_format_validation_error(err, source)) from None
+
+
+def load_vehicle(
+    vehicle: str = "baseline",
+    overrides: list[str] | None = None,
+    scale: dict[str, float] | None = None,
+) -> Vehicle:
+    """Load a preset or TOML file, apply ``--set`` overrides, then ``--scale`` factors."""
+    raw = apply_overrides(load_raw(vehicle), overrides or [])
+    raw = apply_scale(raw, scale or {})
+    return validate(raw, source=vehicle)
+
+
+def vehicle_from_dict(data: dict[str, Any]) -> Vehicle:
+    """Rebuild a vehicle from the resolved dict stored in vehicle.json / summary.json."""
+    if not isinstance(data, dict):
+        raise InputError("resolved vehicle: expected a table of parameters")
+    return validate(data, source="resolved vehicle")

@@ -1,0 +1,318 @@
+"""Vehicle parameters: the validated, frozen schema of a vehicle and its geometry.
+
+Every number of a vehicle lives in one TOML file under ``vehicle_mjcf/presets``
+(ridesim.params.load reads it); this module defines what the numbers are and checks them.
+Each axle names its suspension type in its ``suspension`` key (like the ``Template`` key of a
+Chrono vehicle JSON): ``macpherson`` or ``double_wishbone`` at the front, ``twist_beam`` at
+the rear. Frames: ISO 8855 vehicle frame, x forward,
+y left, z up. Hardpoints are given for the left side relative to the design wheel centre and
+mirrored for the right side. Measuring points are given in the vehicle frame with its origin
+at the front axle centre on the ground (x < 0 behind the front axle).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from ridesim.names import AXLE_CORNERS, corner_side
+
+GRAVITY = 9.81
+
+Vec3 = tuple[
+    Annotated[float, Field(ge=-5.0, le=5.0)],
+    Annotated[float, Field(ge=-5.0, le=5.0)],
+    Annotated[float, Field(ge=-5.0, le=5.0)],
+]
+
+class _Model(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+
+def _dist(a, b) -> float:
+    return math.dist(a, b)
+
+
+def _distance_to_axis(point, a, b) -> float:
+    """Distance of a point from the line through a and b."""
+    ax = [q - p for p, q in zip(a, b)]
+    n = math.sqrt(sum(c * c for c in ax))
+    ax = [c / n for c in ax]
+    rel = [o - f for o, f in zip(point, a)]
+    along = sum(u * r for u, r in zip(ax, rel))
+    return math.sqrt(max(sum(r * r for r in rel) - along * along, 0.0))
+
+
+class Body(_Model):
+    """Sprung mass (study Table 1) and its inertia."""
+
+    sprung_mass_kg: float = Field(gt=50.0, le=20000.0)
+    cog_to_front_axle_m: float = Field(gt=0.1, le=4.0)
+    cog_to_rear_axle_m: float = Field(gt=0.1, le=4.0)
+    cog_height_m: float = Field(gt=0.1, le=2.0)
+    pitch_dynamic_index: float = Field(ge=0.5, le=1.5)
+    roll_to_pitch_inertia_ratio: float = Field(ge=0.1, le=1.0)
+    yaw_to_pitch_inertia_ratio: float = Field(ge=0.5, le=2.0)
+
+    @property
+    def wheelbase_m(self) -> float:
+        return self.cog_to_front_axle_m + self.cog_to_rear_axle_m
+
+    @property
+    def inertia_kg_m2(self) -> tuple[float, float, float]:
+        """(Ixx, Iyy, Izz) at the CoG: Iyy = DI * m * a * b (REFERENCE 1.1)."""
+        iyy = self.pitch_dynamic_index * self.sprung_mass_kg
+        iyy *= self.cog_to_front_axle_m * self.cog_to_rear_axle_m
+        return (
+            self.roll_to_pitch_inertia_ratio * iyy,
+            iyy,
+            self.yaw_to_pitch_inertia_ratio * iyy,
+        )
+
+
+class Unsprung(_Model):
+    """Unsprung mass of the whole vehicle and its split over the axles."""
+
+    total_mass_kg: float = Field(gt=4.0, le=4000.0)
+    front_axle_share: float = Field(gt=0.05, lt=0.95)
+
+    def corner_mass_kg(self, axle: str) -> float:
+        share = self.front_axle_share if axle == "front" else 1.0 - self.front_axle_share
+        return 0.5 * self.total_mass_kg * share
+
+
+class Tyre(_Model):
+    """Vertical tyre properties (not given by the study; REFERENCE 1.1 typical values)."""
+
+    vertical_stiffness_n_per_m: float = Field(ge=2.0e4, le=2.0e6)
+    vertical_damping_n_s_per_m: float = Field(ge=0.0, le=1.0e4)
+    unloaded_radius_m: float = Field(ge=0.15, le=0.6)
+    width_m: float = Field(ge=0.08, le=0.5)
+    contact_half_length_coeff: float = Field(ge=0.3, le=2.0)
+    tandem_base_ratio: float = Field(ge=0.0, le=1.0)
+    cam_semi_length_ratio: float = Field(ge=0.2, le=2.0)  # a_e / R0
+    cam_semi_height_ratio: float = Field(ge=0.05, le=2.0)  # b_e / R0
+    cam_exponent: float = Field(ge=1.0, le=10.0)  # c_e
+
+
+class MacPhersonHardpoints(_Model):
+    """Left-front hardpoints relative to the design wheel centre, m."""
+
+    lca_front: Vec3
+    lca_rear: Vec3
+    lca_outer: Vec3
+    strut_lower: Vec3
+    strut_top: Vec3
+    tie_rod_outer: Vec3
+    tie_rod_inner: Vec3
+
+    @model_validator(mode="after")
+    def _linkage_possible(self):
+        if _dist(self.lca_front, self.lca_rear) < 0.05:
+            raise ValueError("lca_front and lca_rear must be >= 0.05 m apart (the arm's hinge axis)")
+        if _distance_to_axis(self.lca_outer, self.lca_front, self.lca_rear) < 0.1:
+            raise ValueError("lca_outer must lie >= 0.1 m from the lower arm's hinge axis")
+        if self.strut_top[2] - self.strut_lower[2] < 0.2:
+            raise ValueError("strut_top must be >= 0.2 m above strut_lower")
+        if _dist(self.tie_rod_outer, self.tie_rod_inner) < 0.1:
+            raise ValueError("tie rod (tie_rod_outer to tie_rod_inner) must be >= 0.1 m long")
+        if _dist(self.tie_rod_outer, self.lca_outer) < 0.05:
+            raise ValueError("tie_rod_outer must be >= 0.05 m from lca_outer (steering arm)")
+        return self
+
+
+class TwistBeamHardpoints(_Model):
+    """Left-rear hardpoints relative to the design wheel centre, m."""
+
+    arm_pivot: Vec3
+    spring_lower: Vec3
+    spring_upper: Vec3
+    damper_lower: Vec3
+    damper_upper: Vec3
+
+    @model_validator(mode="after")
+    def _linkage_possible(self):
+        if _dist(self.arm_pivot, (0.0, self.arm_pivot[1], 0.0)) < 0.15:
+            raise ValueError("arm_pivot must be >= 0.15 m from the wheel centre in the x-z plane")
+        if _dist(self.spring_lower, self.spring_upper) < 0.1:
+            raise ValueError("spring_upper must be >= 0.1 m from spring_lower")
+        if _dist(self.damper_lower, self.damper_upper) < 0.15:
+            raise ValueError("damper_upper must be >= 0.15 m from damper_lower")
+        return self
+
+
+class DoubleWishboneHardpoints(_Model):
+    """Left-front double-wishbone hardpoints relative to the design wheel centre, m."""
+
+    lca_front: Vec3
+    lca_rear: Vec3
+    lca_outer: Vec3
+    uca_front: Vec3
+    uca_rear: Vec3
+    uca_outer: Vec3
+    spring_lower: Vec3
+    spring_upper: Vec3
+    damper_lower: Vec3
+    damper_upper: Vec3
+    tie_rod_outer: Vec3
+    tie_rod_inner: Vec3
+
+    @model_validator(mode="after")
+    def _linkage_possible(self):
+        for arm in ("lca", "uca"):
+            front, rear, outer = (getattr(self, f"{arm}_{k}") for k in ("front", "rear", "outer"))
+            if _dist(front, rear) < 0.05:
+                raise ValueError(f"{arm}_front and {arm}_rear must be >= 0.05 m apart (the arm's hinge axis)")
+            if _distance_to_axis(outer, front, rear) < 0.1:
+                raise ValueError(f"{arm}_outer must lie >= 0.1 m from the arm's hinge axis")
+        if self.uca_outer[2] - self.lca_outer[2] < 0.15:
+            raise ValueError("uca_outer must be >= 0.15 m above lca_outer (the kingpin axis)")
+        if _dist(self.spring_lower, self.spring_upper) < 0.1:
+            raise ValueError("spring_upper must be >= 0.1 m from spring_lower")
+        if _dist(self.damper_lower, self.damper_upper) < 0.15:
+            raise ValueError("damper_upper must be >= 0.15 m from damper_lower")
+        if _dist(self.tie_rod_outer, self.tie_rod_inner) < 0.1:
+            raise ValueError("tie rod (tie_rod_outer to tie_rod_inner) must be >= 0.1 m long")
+        if _distance_to_axis(self.tie_rod_outer, self.lca_outer, self.uca_outer) < 0.05:
+            raise ValueError("tie_rod_outer must be >= 0.05 m from the kingpin axis (steering arm)")
+        return self
+
+
+class _Axle(_Model):
+    track_m: float = Field(ge=0.8, le=2.5)
+    spring_rate_n_per_m: float = Field(ge=1.0e3, le=1.0e6)
+    damper_n_s_per_m: float = Field(ge=10.0, le=1.0e5)
+    wheel_mass_share: float = Field(gt=0.0, lt=1.0)
+    limit_travel_m: float = Field(ge=0.02, le=0.3)
+    rebound_travel_m: float = Field(ge=0.02, le=0.3)
+
+    def _check_shares(self, *names: str):
+        total = sum(getattr(self, n) for n in names)
+        if abs(total - 1.0) > 1e-6:
+            raise ValueError(f"{' + '.join(names)} must sum to 1 (got {total:.4f})")
+        return self
+
+
+class MacPhersonAxle(_Axle):
+    """MacPherson strut axle; spring and damper rates act along the strut axis."""
+
+    suspension: Literal["macpherson"] = "macpherson"
+    knuckle_mass_share: float = Field(gt=0.0, lt=1.0)
+    arm_mass_share: float = Field(gt=0.0, lt=1.0)
+    strut_rod_mass_kg: float = Field(gt=0.0, le=20.0)
+    hardpoints: MacPhersonHardpoints
+
+    @model_validator(mode="after")
+    def _shares(self):
+        return self._check_shares("wheel_mass_share", "knuckle_mass_share", "arm_mass_share")
+
+
+class DoubleWishboneAxle(_Axle):
+    """Double-wishbone (short-long arm) axle; spring and damper act along their own axes
+    between the lower arm and the body."""
+
+    suspension: Literal["double_wishbone"] = "double_wishbone"
+    knuckle_mass_share: float = Field(gt=0.0, lt=1.0)
+    lower_arm_mass_share: float = Field(gt=0.0, lt=1.0)
+    upper_arm_mass_share: float = Field(gt=0.0, lt=1.0)
+    hardpoints: DoubleWishboneHardpoints
+
+    @model_validator(mode="after")
+    def _shares(self):
+        return self._check_shares("wheel_mass_share", "knuckle_mass_share", "lower_arm_mass_share",
+                                  "upper_arm_mass_share")
+
+
+class TwistBeamAxle(_Axle):
+    """Twist-beam axle; spring and damper rates act along their own axes."""
+
+    suspension: Literal["twist_beam"] = "twist_beam"
+    arm_mass_share: float = Field(gt=0.0, lt=1.0)
+    twist_beam_torsion_n_m_per_rad: float = Field(ge=0.0, le=1.0e6)
+    hardpoints: TwistBeamHardpoints
+
+    @model_validator(mode="after")
+    def _shares(self):
+        return self._check_shares("wheel_mass_share", "arm_mass_share")
+
+
+# Old names (before the suspension type was a key); kept for scripts that import them.
+FrontAxle = MacPhersonAxle
+RearAxle = TwistBeamAxle
+
+FRONT_SUSPENSIONS = Annotated[MacPhersonAxle | DoubleWishboneAxle, Field(discriminator="suspension")]
+REAR_SUSPENSIONS = Annotated[TwistBeamAxle, Field(discriminator="suspension")]
+# an axle file without the key is the original car: MacPherson front, twist-beam rear
+DEFAULT_SUSPENSION = {"front": "macpherson", "rear": "twist_beam"}
+
+
+class Points(_Model):
+    """Comfort measuring points in the vehicle frame (origin front axle centre, ground)."""
+
+    front_floor: Vec3
+    front_seat_rail: Vec3
+    rear_floor: Vec3
+    rear_seat_rail: Vec3
+
+
+class Vehicle(_Model):
+    """A complete, validated vehicle and its design-pose geometry.
+
+    Geometry (wheel centres, CoG, static tyre deflection) is given in the world frame at
+    t = 0: ISO 8855 axes, ground at z = 0, the front axle at ``start_x``.
+    """
+
+    name: str
+    description: str = ""
+    body: Body
+    unsprung: Unsprung
+    tyre: Tyre
+    front: FRONT_SUSPENSIONS
+    rear: REAR_SUSPENSIONS
+    points: Points
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_suspensions(cls, data):
+        if isinstance(data, dict):
+            for axle, kind in DEFAULT_SUSPENSION.items():
+                if isinstance(data.get(axle), dict) and "suspension" not in data[axle]:
+                    data = {**data, axle: {"suspension": kind, **data[axle]}}
+        return data
+
+    @property
+    def wheelbase_m(self) -> float:
+        return self.body.wheelbase_m
+
+    def axle(self, name: str) -> _Axle:
+        """The parameters of the ``front`` or ``rear`` axle."""
+        return self.front if name == "front" else self.rear
+
+    def static_corner_load_n(self, axle: str) -> float:
+        """Static tyre load of one corner: study eq 18 (sprung share) plus unsprung weight."""
+        b = self.body
+        lever = b.cog_to_rear_axle_m if axle == "front" else b.cog_to_front_axle_m
+        sprung = b.sprung_mass_kg * GRAVITY * lever / (2.0 * b.wheelbase_m)
+        return sprung + self.unsprung.corner_mass_kg(axle) * GRAVITY
+
+    def static_tyre_deflection_m(self, axle: str) -> float:
+        """Tyre deflection under the static corner load (eq 18 load / vertical stiffness), m."""
+        return self.static_corner_load_n(axle) / self.tyre.vertical_stiffness_n_per_m
+
+    def wheel_centres(self, start_x: float = 0.0) -> dict[str, np.ndarray]:
+        """Design wheel-centre positions in the world at t = 0 (front axle at ``start_x``)."""
+        r0 = self.tyre.unloaded_radius_m
+        out = {}
+        for axle, corners in AXLE_CORNERS.items():
+            x = start_x if axle == "front" else start_x - self.wheelbase_m
+            z = r0 - self.static_tyre_deflection_m(axle)
+            for corner in corners:
+                out[corner] = np.array([x, corner_side(corner) * self.axle(axle).track_m / 2, z])
+        return {c: out[c] for c in ("fl", "fr", "rl", "rr")}
+
+    def cog_position(self, start_x: float = 0.0) -> np.ndarray:
+        """Sprung-mass CoG in the world at t = 0 (front axle at ``start_x``)."""
+        return np.array([start_x - self.body.cog_to_front_axle_m, 0.0, self.body.cog_height_m])

@@ -1,0 +1,84 @@
+"""One run as a job: simulate, then write its folder (model, signals, poses, plots, summary last).
+
+A job carries only small parameter objects (vehicle, road spec, settings), so it crosses
+process boundaries cheaply; each worker rebuilds the road, which is deterministic. A
+finished run is recognised by its summary.json with the same config key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ridesim.errors import InputError
+from ridesim.io.readers import finished_summary, read_summary
+from ridesim.io.runfolder import finish_run, start_run, write_run_data
+from ridesim.params import Vehicle, vehicle_from_dict
+from ridesim.sim.config import SimConfig
+from ridesim.sim.plan import plan_run
+from ridesim.sim.simulate import simulate
+from ridesim.summary import build_summary, config_from_summary, config_key
+from roads.errors import RoadError
+from roads.spec import RoadSpec
+
+
+@dataclass(frozen=True)
+class RunJob:
+    """One run: what to simulate and the folder it goes to."""
+
+    vehicle: Vehicle
+    road: RoadSpec
+    config: SimConfig
+    folder: str
+    label: str = ""
+    plots: bool = True
+
+
+def execute(job: RunJob) -> dict:
+    """Simulate one run, post-process it and write its folder; returns the summary."""
+    road = job.road.build()
+    result = simulate(job.vehicle, road, job.config)
+    summary = build_summary(result, job.vehicle, road, job.config, job.road)
+    summary["label"] = job.label
+    folder = start_run(Path(job.folder))
+    write_run_data(folder, result)
+    if job.plots and result.ok:
+        from ridesim.plots.run import run_plots
+
+        run_plots(result, summary, folder / "plots")
+    finish_run(folder, summary)
+    return summary
+
+
+def job_from_summary(path: Path, folder: str, plots: bool = True) -> RunJob:
+    """The job that reproduces a run from its summary.json (``ridesim run --from``)."""
+    summary = read_summary(Path(path))
+    try:
+        road = RoadSpec.from_dict(summary.get("road_spec"))
+        config = config_from_summary(summary)
+        road.build()
+        config.validate()
+    except (RoadError, KeyError, TypeError) as exc:
+        raise InputError(f"--from {path}: not a complete ridesim summary.json ({type(exc).__name__}: {exc})") from None
+    except InputError as exc:
+        raise InputError(f"--from {path}: {exc}") from None
+    vehicle = vehicle_from_dict(summary["vehicle"])
+    return RunJob(vehicle, road, config, folder, summary.get("label", ""), plots)
+
+
+def finished(job: RunJob) -> dict | None:
+    """The summary of this job's folder if it holds this exact run already, else None."""
+    summary = finished_summary(Path(job.folder))
+    if summary and summary.get("config_key") == config_key(job.vehicle, job.road, job.config):
+        return summary
+    return None
+
+
+def check_jobs(jobs: list[RunJob]) -> None:
+    """Refuse bad input before anything runs: settings ranges and a road long enough for each run."""
+    for job in jobs:
+        try:
+            road = job.road.build()
+        except RoadError as exc:
+            raise InputError(str(exc)) from None
+        plan_run(job.vehicle, road, job.config.validate())

@@ -1,0 +1,1 @@
+"""Simulation: run settings, the run plan, tyre couplings (a registry of peer modules), simulate."""

@@ -1,0 +1,73 @@
+"""Run settings of the runner (SimConfig) and their allowed ranges."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from ridesim.errors import InputError
+from ridesim.sim.couplings import COUPLINGS
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Run settings (all SI but the speed); ``validate()`` names a bad field and its range."""
+
+    speed_kmh: float = 30.0
+    timestep_s: float = 0.001
+    output_rate_hz: float = 1000.0
+    tyre_model: str = "follower"
+    lead_s: float = 1.0  # simulated before recording starts
+    pre_s: float = 1.0  # recorded before the front tyre meets the bump (at least 1.2 x MGlob)
+    post_s: float = 2.0  # recorded after the rear tyre has left the bump
+    duration_s: float | None = None  # random/flat courses: recorded time (default: the road)
+    # a tyre with zero load longer than this fails the run: on the study's 60 mm bump the
+    # heavy (138 kg) rear corners hop for ~0.12 s at 30 km/h; longer means the car jumps
+    max_airborne_s: float = 0.25
+    max_speed_error: float = 0.01
+    max_wall_s: float = 120.0  # a run still going after this much wall time fails (never hangs)
+
+    def validate(self) -> SimConfig:
+        checks = [
+            ("speed_kmh", self.speed_kmh, 5.0, 150.0),
+            ("timestep_s", self.timestep_s, 1e-5, 0.004),
+            # >= 1 kHz keeps the digital Wk filter within 2 % to 63 Hz; 250 Hz is its minimum
+            ("output_rate_hz", self.output_rate_hz, 250.0, 10000.0),
+            ("lead_s", self.lead_s, 0.0, 30.0),
+            ("pre_s", self.pre_s, 0.1, 30.0),
+            ("post_s", self.post_s, 0.1, 30.0),
+            ("max_airborne_s", self.max_airborne_s, 0.0, 10.0),
+            ("max_speed_error", self.max_speed_error, 1e-4, 1.0),
+            ("max_wall_s", self.max_wall_s, 0.01, 86400.0),
+        ]
+        for name, value, lo, hi in checks:
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and lo <= value <= hi):
+                raise InputError(f"{name} = {value}: allowed range [{lo}, {hi}]")
+        if self.duration_s is not None and not (0.5 <= self.duration_s <= 3600):
+            raise InputError(f"duration_s = {self.duration_s}: allowed range [0.5, 3600] s")
+        if self.tyre_model not in COUPLINGS:
+            raise InputError(f"tyre_model: {self.tyre_model!r} unknown (allowed {', '.join(COUPLINGS)})")
+        ratio = 1.0 / (self.timestep_s * self.output_rate_hz)
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise InputError(
+                f"timestep_s = {self.timestep_s}: must divide the output period 1/{self.output_rate_hz} s"
+            )
+        return self
+
+    @property
+    def speed_mps(self) -> float:
+        return self.speed_kmh / 3.6
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SimConfig:
+        """Settings from a stored dict (summary.json ``sim.config``); unknown keys are refused."""
+        if not isinstance(data, dict):
+            raise InputError("sim.config: expected a table of settings")
+        known = set(cls.__dataclass_fields__)
+        unknown = set(data) - known
+        if unknown:
+            raise InputError(f"sim.config: unknown settings {sorted(unknown)} (allowed {sorted(known)})")
+        return cls(**data)

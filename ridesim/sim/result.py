@@ -1,0 +1,35 @@
+"""What a run returns: the signals (names per CONTRACT.md), the checks and what replay needs."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ridesim import comfort
+from ridesim.model.build import BuiltCar
+
+
+@dataclass
+class SimResult:
+    """Signals (names per CONTRACT.md) and what the post-processing needs."""
+
+    ok: bool
+    error: str | None
+    signals: dict[str, np.ndarray]
+    fs_hz: float
+    timing: comfort.BumpTiming | None
+    static_loads_n: dict[str, float]
+    wall_time_s: float
+    build_time_s: float
+    steps: int
+    placement: dict = field(default_factory=dict)
+    poses: dict[str, np.ndarray] = field(default_factory=dict)  # for replay: qpos at ~100 Hz
+    car: BuiltCar | None = None
+
+
+def failure(reason: str, **kw) -> SimResult:
+    """A failed run: no signals, the reason in words."""
+    return SimResult(False, reason, {}, kw.get("fs", 0.0), None, {}, kw.get("wall", 0.0),
+                     kw.get("build", 0.0), kw.get("steps", 0), kw.get("placement", {}),
+                     car=kw.get("car"))

@@ -1,0 +1,187 @@
+"""The runner: drive the car at constant speed over a road and log the study's signals.
+
+``simulate(vehicle, road, config)`` is deterministic and writes no files (it memoises the
+road's enveloped profiles in ``road.cache``, in memory). It starts from static equilibrium at
+speed; the first ``lead_s`` seconds are simulated but not recorded, so neither the start nor
+the Wk filter's settling falls in the analysis window. The tyre coupling
+(ridesim.sim.couplings) prepares the model and every control before the run, so the run is a
+sequence of ``mujoco.rollout`` calls in chunks (bit-identical to one call), checked between
+chunks for divergence and the wall-time limit.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from ridesim import comfort
+from ridesim.errors import RunFailed
+from ridesim.model.build import BuiltCar
+from ridesim.names import (
+    BODY_JOINTS,
+    BODY_VX_SENSOR,
+    CORNERS,
+    POINTS,
+    WHEEL_REL,
+    corner_part,
+    point_acc_sensor,
+    point_az,
+    point_az_wk,
+    road_z,
+    susp_defl,
+    tire_fz,
+)
+from ridesim.params import GRAVITY, Vehicle
+from ridesim.sim.config import SimConfig
+from ridesim.sim.couplings import COUPLINGS
+from ridesim.sim.plan import plan_run
+from ridesim.sim.result import SimResult, failure
+from roads.courses import Road
+
+
+def _check(speed_error, airborne, cfg) -> str | None:
+    """Checks of a run that did not diverge (warnings and non-finite values end it earlier)."""
+    if speed_error > cfg.max_speed_error:
+        return f"speed error {100 * speed_error:.2f} % exceeds {100 * cfg.max_speed_error:.2f} %"
+    for corner, seconds in airborne.items():
+        if seconds > cfg.max_airborne_s:
+            return (f"the {corner} tyre left the road for {seconds:.3f} s "
+                    f"(limit max_airborne_s = {cfg.max_airborne_s} s)")
+    return None
+
+
+def _longest_zero_run(force: np.ndarray, dt: float) -> float:
+    zero = np.r_[False, force <= 1e-6, False]
+    edges = np.flatnonzero(np.diff(zero.astype(int)))
+    return float(np.max(edges[1::2] - edges[::2]) * dt) if edges.size else 0.0
+
+
+ROLLOUT_CHUNK_STEPS = 2500  # 2.5 s of simulated time: ~4 % overhead against one call
+
+
+def _rollout_chunked(m, d, state0, control, control_spec, cfg, t_start):
+    """mujoco.rollout in chunks, carrying the solver warm start (bit-identical to one call),
+    so a run can be stopped on the wall-time limit or as soon as it diverges."""
+    n = control.shape[0]
+    states, sensors = [], []
+    state, warm = state0, None
+    for a in range(0, n, ROLLOUT_CHUNK_STEPS):
+        st, sd = rollout.rollout(m, d, state[None], control[None, a : a + ROLLOUT_CHUNK_STEPS],
+                                 control_spec=control_spec, initial_warmstart=warm)
+        states.append(st[0])
+        sensors.append(sd[0])
+        state, warm = st[0, -1], d.qacc_warmstart.copy()[None]
+        if not np.isfinite(sd).all() or any(w.number for w in d.warning):
+            break  # reported below with the reason
+        if time.perf_counter() - t_start > cfg.max_wall_s:
+            return None, None, (f"exceeded the wall-time limit max_wall_s = {cfg.max_wall_s} s after "
+                                f"{a + st.shape[1]} of {n} steps")
+    states, sensors = np.concatenate(states), np.concatenate(sensors)
+    if states.shape[0] < n:  # diverged early: pad so the failure is reported uniformly
+        pad = n - states.shape[0]
+        states = np.vstack([states, np.full((pad, states.shape[1]), np.nan)])
+        sensors = np.vstack([sensors, np.full((pad, sensors.shape[1]), np.nan)])
+    return states[None], sensors[None], None
+
+
+def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
+             car: BuiltCar | None = None) -> SimResult:
+    """Drive ``vehicle`` over ``road`` at constant speed; return the signals and checks.
+
+    Args:
+        vehicle: validated parameters (ridesim.params.load_vehicle).
+        road: a road (roads.make_course or RoadSpec.build()).
+        config: run settings; ``tyre_model`` picks the coupling (ridesim.sim.couplings).
+        car: an already built car for this vehicle and timestep (road-following couplings
+            only; the contact coupling refuses one).
+
+    Returns:
+        SimResult; ``ok`` is False with the reason in ``error`` when the run diverged, raised
+        MuJoCo warnings, lost a tyre's contact too long or missed the speed.
+
+    Raises:
+        InputError: bad settings, or a road too short for the run.
+    """
+    cfg = config.validate()
+    placement = plan_run(vehicle, road, cfg)
+    dt = cfg.timestep_s
+    n = int(round(placement["t_end_s"] / dt)) + 1
+    t = np.arange(n) * dt
+    v = cfg.speed_mps
+    try:
+        prep = COUPLINGS[cfg.tyre_model].prepare(vehicle, road, cfg, t, placement, car)
+    except RunFailed as exc:
+        return failure(str(exc), fs=cfg.output_rate_hz, placement=placement)
+    car, m, d = prep.car, prep.car.model, prep.data
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+
+    t_start = time.perf_counter()
+    states, sensordata, stopped = _rollout_chunked(m, d, state0, prep.control, prep.control_spec, cfg, t_start)
+    wall = time.perf_counter() - t_start
+    warnings = [f"{mujoco.mjtWarning(i).name} x{w.number}" for i, w in enumerate(d.warning) if w.number]
+    if stopped:
+        return failure(stopped, fs=cfg.output_rate_hz, wall=wall, build=car.build_time_s,
+                        placement=placement, car=car, steps=n)
+
+    # record: after the lead, decimated to the output rate
+    step = int(round(1.0 / (dt * cfg.output_rate_hz)))
+    i0 = int(round(cfg.lead_s / dt))
+    sel = np.arange(i0, n, step)
+    sd = sensordata[0]
+    fs = cfg.output_rate_hz
+
+    def col(name, k=0):
+        return sd[:, m.sensor(name).adr[0] + k]
+
+    def corner_col(corner, part, k=0):
+        return col(corner_part(corner, part), k)
+
+    if warnings or not np.isfinite(sd).all():  # diverged: no post-processing of garbage
+        if warnings:
+            reason = "MuJoCo warnings (the simulation became unstable): " + ", ".join(warnings)
+        else:
+            first = int(np.flatnonzero(~np.isfinite(sd).all(axis=1))[0])
+            reason = f"non-finite sensor values from t = {t[first]:.3f} s (diverged)"
+        return failure(reason, fs=fs, wall=wall, build=car.build_time_s, placement=placement,
+                        car=car, steps=n)
+
+    cog = vehicle.cog_position()
+    sig = {"time_s": t[sel],
+           "body_x_m": cog[0] + col(BODY_JOINTS["x"])[sel],
+           "body_z_m": cog[2] + prep.offset + col(BODY_JOINTS["z"])[sel],
+           "body_roll_rad": col(BODY_JOINTS["roll"])[sel],
+           "body_pitch_rad": col(BODY_JOINTS["pitch"])[sel]}
+    for p in POINTS:
+        sig[point_az(p)] = col(point_acc_sensor(p), 2)[sel] - GRAVITY
+    # Wk over the whole simulated record (the lead absorbs the filter's settling)
+    for p in POINTS:
+        sig[point_az_wk(p)] = comfort.weight(col(point_acc_sensor(p), 2)[::step] - GRAVITY, fs)[i0 // step :]
+    for corner in CORNERS:
+        sig[road_z(corner)] = prep.road_z[corner][sel]
+    for corner in CORNERS:
+        sig[tire_fz(corner)] = prep.tyre_sign * corner_col(corner, prep.tyre_sensor, prep.tyre_component)[sel]
+    for corner in CORNERS:
+        sig[susp_defl(corner)] = corner_col(corner, WHEEL_REL, 2)[sel] - car.wheel_rel_z0[corner]
+    n_rec = sel.size
+    for key in list(sig):
+        sig[key] = np.ascontiguousarray(sig[key][:n_rec])
+
+    speed_error = float(np.max(np.abs(col(BODY_VX_SENSOR)[sel] - v)) / v)
+    airborne = {c: _longest_zero_run(sig[tire_fz(c)], 1.0 / fs) for c in CORNERS}
+    error = _check(speed_error, airborne, cfg)
+    timing = None
+    if placement["t_bump_first_s"] is not None:
+        timing = comfort.BumpTiming(placement["t_bump_first_s"], placement["t_bump_last_s"])
+    pose_step = int(round(0.01 / dt))  # 100 Hz poses for replay
+    # rollout state row i is the state after step i, i.e. at time (i + 1) dt
+    rows = np.arange(max(i0 - 1, 0), n - 1, pose_step)
+    poses = {"time_s": (rows + 1) * dt, "qpos": states[0][rows, 1 : 1 + m.nq]}
+    placement = placement | {"road_offset_m": prep.offset, "speed_error": speed_error,
+                             "airborne_s": airborne}
+    return SimResult(error is None, error, sig, fs, timing, dict(car.static_loads_n), wall,
+                     car.build_time_s, n, placement, poses, car)

@@ -13,11 +13,13 @@ from ridesim.model.build import compile_xml
 from ridesim.model.mjcf import render
 from ridesim.model.modes import multibody_modes
 from ridesim.model.report import lever_rule_loads, static_tyre_loads
-from ridesim.names import AXLE_CORNERS, CORNERS, POINTS
+from ridesim.names import AXLE_CORNERS, CORNERS, HUB, POINTS, TYRE_FZ, WHEEL, corner_part
 
 DESIGN_CORNERS = [
     ("baseline", ()),
     ("compact", ()),
+    ("baseline_dw", ()),
+    ("baseline_dw", tuple((n, 0.5) for n in ("front_spring", "rear_spring", "front_damper", "rear_damper"))),
     ("baseline", tuple((n, 0.5) for n in ("front_spring", "rear_spring", "front_damper", "rear_damper"))),
     ("baseline", tuple((n, 2.0) for n in ("front_spring", "rear_spring", "front_damper", "rear_damper"))),
 ]
@@ -32,8 +34,13 @@ def test_presets_and_design_corners_run_clean(preset, scale):
     assert abs(car.info["ride_height_error_m"]) < 0.002
 
 
-def test_static_loads_equal_statics(baseline_car):
-    car = baseline_car
+# every suspension type must pass what the MacPherson passes (architecture issue)
+SUSPENSION_PRESETS = ["baseline", "baseline_dw"]
+
+
+@pytest.mark.parametrize("preset", SUSPENSION_PRESETS)
+def test_static_loads_equal_statics(preset):
+    car = cached_car(preset)
     d, _ = step_flat(car, 0.5)
     loads = static_tyre_loads(car.model, d)
     lever = lever_rule_loads(car.model, d, car.vehicle)
@@ -63,7 +70,7 @@ def _push(m, d, forces: dict[str, float], seconds=1.5):
     """Hold vertical forces on wheel bodies (body welded, tyres unloaded) until at rest."""
     d.xfrc_applied[:] = 0
     for corner, f in forces.items():
-        d.xfrc_applied[m.body(f"{corner}_wheel").id, 2] = f
+        d.xfrc_applied[m.body(corner_part(corner, WHEEL)).id, 2] = f
     saved = m.dof_damping.copy()
     m.dof_damping[:] += 50.0
     for _ in range(int(seconds / m.opt.timestep)):
@@ -73,11 +80,12 @@ def _push(m, d, forces: dict[str, float], seconds=1.5):
 
 
 def _hub_z(m, d, corner):
-    return float(d.site_xpos[m.site(f"{corner}_hub").id][2])
+    return float(d.site_xpos[m.site(corner_part(corner, HUB)).id][2])
 
 
-def test_loop_closure_residual_static_and_through_travel(baseline_car):
-    car = baseline_car
+@pytest.mark.parametrize("preset", SUSPENSION_PRESETS)
+def test_loop_closure_residual_static_and_through_travel(preset):
+    car = cached_car(preset)
     d_flat, _ = step_flat(car, 0.5)
     assert _equality_residual_m(car.model, d_flat) < 5e-4
     m, d = _rig(car)
@@ -93,8 +101,9 @@ def test_loop_closure_residual_static_and_through_travel(baseline_car):
     assert min(zs) < -0.09 and max(zs) > 0.065  # rebound stop to near the bump stop
 
 
-def test_wheel_rate_matches_report(baseline_car):
-    car = baseline_car
+@pytest.mark.parametrize("preset", SUSPENSION_PRESETS)
+def test_wheel_rate_matches_report(preset):
+    car = cached_car(preset)
     m, d = _rig(car)
     for axle, corners in (("front", ("fl", "fr")), ("rear", ("rl", "rr"))):
         kin = car.kinematics[corners[0]]
@@ -106,8 +115,10 @@ def test_wheel_rate_matches_report(baseline_car):
             _push(m, d, {c: base + df for c in corners})
             zs.append(_hub_z(m, d, corners[0]))
         measured = 800.0 / (zs[1] - zs[0])
-        print(f"{axle}: measured wheel rate {measured:.0f} N/m, reported {kin.wheel_rate_n_per_m:.0f}")
-        assert measured == pytest.approx(kin.wheel_rate_n_per_m, rel=0.03)
+        print(f"{preset} {axle}: measured wheel rate {measured:.0f} N/m, reported {kin.wheel_rate_n_per_m:.0f}")
+        # the issue asks 3 %; measured: baseline 0.04 %, double wishbone 0.24 % (its rate
+        # varies more over the +-30 mm of the push)
+        assert measured == pytest.approx(kin.wheel_rate_n_per_m, rel=0.01)
 
 
 def test_twist_beam_couples_rear_wheels(baseline_car):
@@ -124,13 +135,14 @@ def test_twist_beam_couples_rear_wheels(baseline_car):
     assert _hub_z(m, d, "rr") - z_right > 0.002  # one-sided bump lifts the other wheel too
 
 
-def test_left_right_symmetry_on_flat_road(baseline_car):
-    car = baseline_car
+@pytest.mark.parametrize("preset", SUSPENSION_PRESETS)
+def test_left_right_symmetry_on_flat_road(preset):
+    car = cached_car(preset)
     m = car.model
     d, log = step_flat(car, 1.0)
     for left, right in (("fl", "fr"), ("rl", "rr")):
-        a = log[:, m.sensor(f"{left}_tyre_fz").adr[0]]
-        b = log[:, m.sensor(f"{right}_tyre_fz").adr[0]]
+        a = log[:, m.sensor(corner_part(left, TYRE_FZ)).adr[0]]
+        b = log[:, m.sensor(corner_part(right, TYRE_FZ)).adr[0]]
         np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-3)
     roll = log[:, m.sensor("body_roll").adr[0]]
     assert np.abs(roll).max() < 1e-8
@@ -157,6 +169,23 @@ def test_natural_frequencies_plausible(baseline_car):
         # the twist beam stiffens rear tramp, the front corners are independent
         assert freq["rear_axle_tramp"] > freq["rear_axle_hop"] * 1.03
         assert freq["front_axle_tramp"] == pytest.approx(freq["front_axle_hop"], rel=0.01)
+
+
+def test_double_wishbone_modes_match_the_linear_model():
+    """The double wishbone's natural frequencies within 5 % of the 7-DOF model fed with its
+    effective values (the MacPherson's check is in test_linear.py)."""
+    from ridesim.linear import LinearCar, modes
+
+    car = cached_car("baseline_dw")
+    multibody = {mo.name: mo.frequency_hz for mo in multibody_modes(car)}
+    linear = {name: f for name, f, _ in modes(LinearCar.from_car(car))}
+    assert set(multibody) == set(linear)
+    for name, f in multibody.items():
+        print(f"{name:18s} multibody {f:6.2f} Hz, linear {linear[name]:6.2f} Hz")
+        assert linear[name] == pytest.approx(f, rel=0.05)
+    info = car.info["axles"]["front"]
+    assert info["suspension"] == "double_wishbone"
+    assert 0.7 < info["spring_ratio"] < 0.85  # coil-over ~80 % out on the lower arm
 
 
 def test_model_command_writes_files(tmp_path):

@@ -123,9 +123,11 @@ def corner_kinematics(
     """Installation ratios, wheel rates and effective unsprung masses at the model's qpos0.
 
     The wheel rate is the static stiffness at the wheel centre (body held):
-    k_spring * r^2 + F_spring * dr/dz - g * d(m_w)/dz, with r the spring ratio. The second
-    term (the preload acting through a ratio that changes with travel) is ~10 % on a
-    MacPherson strut; it is omitted when the preload is not yet known.
+    k_spring * r^2 + F_spring * dr/dz + g * d(m_w)/dz, the derivative of the push that holds
+    the wheel, F_spring r + g m_w (r the spring ratio, m_w the gravity-effective unsprung
+    mass). The second term (the preload acting through a ratio that changes with travel) is
+    -10 % on this MacPherson strut and -4 % on the double wishbone; both preload terms are
+    omitted when the preload is not yet known.
     """
     out = {}
     h = 0.002  # wheel travel step for the derivatives, m
@@ -141,7 +143,7 @@ def corner_kinematics(
                 ends.append(ratios_at(m, vehicle, qpos, corner))
             dr = (ends[0]["spring_ratio"] - ends[1]["spring_ratio"]) / (2 * h)
             dmw = (ends[0]["weight_mass"] - ends[1]["weight_mass"]) / (2 * h)
-            rate += spring_force_n[corner] * dr - GRAVITY * dmw
+            rate += spring_force_n[corner] * dr + GRAVITY * dmw
         out[corner] = CornerKinematics(
             spring_ratio=r0["spring_ratio"],
             damper_ratio=r0["damper_ratio"],

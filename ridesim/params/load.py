@@ -64,10 +64,13 @@ def _read_toml(path: Path) -> dict[str, Any]:
 
 
 def _merge(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
-    """``changes`` over ``base``, section by section (tables merge, values replace)."""
+    """``changes`` over ``base``, section by section (tables merge, values replace). An axle
+    table that names another suspension type replaces the base's table whole (its keys differ)."""
     out = copy.deepcopy(base)
     for key, value in changes.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
+        other_type = isinstance(value, dict) and isinstance(out.get(key), dict) and \
+            value.get("suspension", out[key].get("suspension")) != out[key].get("suspension")
+        if isinstance(value, dict) and isinstance(out.get(key), dict) and not other_type:
             out[key] = _merge(out[key], value)
         else:
             out[key] = copy.deepcopy(value)

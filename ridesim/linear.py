@@ -113,8 +113,8 @@ class LinearCar:
                 cs[sel] *= f
             elif var.element == "tyre_stiffness":
                 kt *= f
-            elif var.element == "twist_beam":
-                k_arb[1] *= f
+            elif var.element == "antiroll":
+                k_arb[0 if var.axle == "front" else 1] *= f
             else:
                 raise ValueError(f"design variable {name}: the linear model has no {var.element}")
         return replace(self, k_spring=ks, cs=cs, kt=kt, k_arb=(k_arb[0], k_arb[1]))

@@ -147,7 +147,8 @@ class DesignVariable:
         unit: unit of that parameter.
         bounds: default optimisation bounds of the factor.
         axle: the axle it belongs to (None for the tyre), for the linear model's routing.
-        element: what it scales in the linear model: spring, damper, tyre_stiffness, twist_beam.
+        element: what it scales in the linear model: spring, damper, tyre_stiffness, antiroll
+            (the axle's anti-roll rate; the twist beam's torsion stiffness is one).
     """
 
     name: str
@@ -169,7 +170,7 @@ DESIGN_VARIABLES = {
         DesignVariable("tyre_stiffness", "tyre", "vertical_stiffness_n_per_m", "N/m", (0.5, 2.0), None,
                        "tyre_stiffness"),
         DesignVariable("twist_beam", "rear", "twist_beam_torsion_n_m_per_rad", "N m/rad", (0.5, 2.0), "rear",
-                       "twist_beam"),
+                       "antiroll"),
     )
 }
 STUDY_VARIABLES = ("front_spring", "rear_spring", "front_damper", "rear_damper")  # the study's four

@@ -126,7 +126,7 @@ def corner_kinematics(
     k_spring * r^2 + F_spring * dr/dz + g * d(m_w)/dz, the derivative of the push that holds
     the wheel, F_spring r + g m_w (r the spring ratio, m_w the gravity-effective unsprung
     mass). The second term (the preload acting through a ratio that changes with travel) is
-    -10 % on this MacPherson strut and -4 % on the double wishbone; both preload terms are
+    +12 % on the baseline MacPherson strut and -5 % on the double wishbone; both terms are
     omitted when the preload is not yet known.
     """
     out = {}

@@ -1,0 +1,163 @@
+"""The architecture: imports point one way (no cycle, module level or inside functions), each
+module sits in its layer, and no suspension-type or tyre-model branch lives outside its module."""
+
+from __future__ import annotations
+
+import ast
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("ridesim", "roads", "vehicle_mjcf")
+
+# bottom to top; a module may import its own layer or lower ones only
+LAYERS = [
+    ("ridesim.version", "ridesim.errors", "ridesim.names", "ridesim.comfort"),
+    ("ridesim.params", "ridesim.io"),
+    ("ridesim.model",),
+    ("ridesim.sim",),
+    ("ridesim.summary", "ridesim.linear"),  # analysis of results and of the built car
+    ("ridesim.plots",),  # draws results; reads names, comfort, io and the linear model only
+    ("ridesim.runs", "ridesim.sweep", "ridesim.optimize"),
+    ("ridesim.replay",),
+    ("ridesim.cli", "ridesim.__main__", "ridesim"),  # ridesim = the package's API
+]
+
+
+def modules() -> dict[str, Path]:
+    out = {}
+    for package in PACKAGES:
+        for path in (ROOT / package).rglob("*.py"):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(parts)] = path
+    return out
+
+
+def imports(path: Path, name: str, known: set[str]) -> set[str]:
+    """Every project module imported anywhere in a file (functions included)."""
+    tree = ast.parse(path.read_text(), filename=str(path))
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(anchor + ([base] if base else []))
+            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in known else base for a in node.names]
+        else:
+            continue
+        for t in targets:
+            while t and t not in known:  # `import a.b.c` of a name inside a module
+                t = t.rpartition(".")[0]
+            if t and t != name:
+                found.add(t)
+    return found
+
+
+def graph() -> dict[str, set[str]]:
+    mods = modules()
+    return {name: imports(path, name, set(mods)) for name, path in mods.items()}
+
+
+def cycles(g: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in g[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(g):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def layer(name: str) -> int | None:
+    best = None
+    for rank, prefixes in enumerate(LAYERS):
+        for p in prefixes:
+            if (name == p or name.startswith(p + ".")) and (best is None or len(p) > best[1]):
+                best = (rank, len(p))
+    return None if best is None else best[0]
+
+
+def test_no_import_cycle():
+    found = cycles(graph())
+    print(f"import cycles: {len(found)}")
+    assert found == []
+
+
+def test_imports_point_down_the_layers():
+    g = graph()
+    wrong = []
+    for src, targets in g.items():
+        if not src.startswith("ridesim"):
+            continue
+        assert layer(src) is not None, f"{src} is in no layer: add it to LAYERS"
+        for dst in targets:
+            if dst.startswith("ridesim") and layer(dst) > layer(src):
+                wrong.append(f"{src} -> {dst}")
+    assert wrong == []
+
+
+def test_roads_and_comfort_stand_alone():
+    g = graph()
+    for name, targets in g.items():
+        if name.startswith("roads"):
+            assert not any(t.startswith("ridesim") for t in targets), name
+    for name in ("roads", "ridesim.comfort"):
+        for mod, path in modules().items():
+            if mod == name or mod.startswith(name + "."):
+                text = path.read_text()
+                assert not re.search(r"^\s*(import|from) (mujoco|pymoo)", text, re.M), mod
+
+
+def test_the_cycle_finder_finds_cycles():
+    assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+@pytest.mark.parametrize("pattern", [
+    r"macpherson|double_wishbone|twist_beam|trailing_arm|strut|FRONT_CORNERS|REAR_CORNERS",
+    r"\"follower\"|\"contact\"|'follower'|'contact'",
+])
+def test_no_type_branches_outside_their_modules(pattern):
+    """Suspension types live in ridesim/model/suspensions and the schema; tyre models in
+    ridesim/sim/couplings; names of either appear elsewhere only as defaults or in text."""
+    allowed = ("ridesim/model/suspensions/", "ridesim/params/", "ridesim/sim/couplings/")
+    offenders = []
+    for mod, path in modules().items():
+        rel = path.relative_to(ROOT).as_posix()
+        if rel.startswith(allowed) or not rel.startswith("ridesim/"):
+            continue
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.If, ast.IfExp, ast.Compare, ast.Match)):
+                segment = ast.get_source_segment(path.read_text(), node) or ""
+                if re.search(pattern, segment):
+                    offenders.append(f"{rel}:{node.lineno}: {segment.splitlines()[0][:80]}")
+    assert offenders == []

@@ -42,8 +42,30 @@ def save_npz(road: Road, path: Path) -> None:
 
 
 def load_npz(path: Path) -> Road:
-    with np.load(path, allow_pickle=False) as f:
-        return Road(f["x_m"], f["y_m"], f["z_m"], json.loads(str(f["meta"])))
+    """A road from road.npz; a missing, truncated, corrupted or foreign file raises RoadError
+    naming the file and what is wrong."""
+    import zipfile
+    import zlib
+
+    path = Path(path)
+    try:
+        # open the file here: np.load leaves its own handle open when the zip is unreadable
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as f:
+            missing = [k for k in ("x_m", "y_m", "z_m", "meta") if k not in f.files]
+            if missing:
+                raise RoadError(f"{path}: not a road.npz (missing arrays {missing})")
+            x, y, z, meta = f["x_m"], f["y_m"], f["z_m"], json.loads(str(f["meta"]))
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error, KeyError) as exc:
+        if isinstance(exc, RoadError):
+            raise
+        raise RoadError(f"{path}: not a readable road.npz (truncated or corrupted: {type(exc).__name__})") from None
+    if x.ndim != 1 or y.ndim != 1 or z.shape != (y.size, x.size) or x.size < 2 or y.size < 2:
+        raise RoadError(f"{path}: grid shapes do not fit (x {x.shape}, y {y.shape}, z {z.shape})")
+    if not (np.isfinite(z).all() and np.all(np.diff(x) > 0) and np.all(np.diff(y) > 0)):
+        raise RoadError(f"{path}: heights must be finite and the grid increasing")
+    if not isinstance(meta, dict):
+        raise RoadError(f"{path}: meta is not a JSON object")
+    return Road(x, y, z, meta)
 
 
 def mesh(road: Road, max_dx_m: float = 0.05):

@@ -150,7 +150,7 @@ def test_no_type_branches_outside_their_modules(pattern):
     ridesim/sim/couplings; names of either appear elsewhere only as defaults or in text."""
     allowed = ("ridesim/model/suspensions/", "ridesim/params/", "ridesim/sim/couplings/")
     offenders = []
-    for mod, path in modules().items():
+    for path in modules().values():
         rel = path.relative_to(ROOT).as_posix()
         if rel.startswith(allowed) or not rel.startswith("ridesim/"):
             continue

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -68,7 +69,7 @@ def read_signals(path: Path, columns: list[str] | None = None) -> dict[str, np.n
 
     path = _exists(path, "signals.parquet")
     try:
-        table = pq.read_table(path)
+        table = pq.read_table(path, page_checksum_verification=True)
     except (pa.ArrowException, OSError) as exc:
         raise InputError(f"{path}: not a readable Parquet file ({type(exc).__name__}: {exc})") from None
     missing = [c for c in columns or [] if c not in table.column_names]
@@ -79,8 +80,10 @@ def read_signals(path: Path, columns: list[str] | None = None) -> dict[str, np.n
     except (pa.ArrowException, ValueError) as exc:
         raise InputError(f"{path}: corrupted column data ({exc})") from None
     for name, col in out.items():
-        if col.dtype.kind != "f":
-            raise InputError(f"{path}: column {name} is not numeric")
+        if col.dtype.kind != "f" or not np.isfinite(col).all():
+            raise InputError(f"{path}: column {name} is not finite numbers (corrupted)")
+    if "time_s" in out and not np.all(np.diff(out["time_s"]) > 0):
+        raise InputError(f"{path}: time_s does not increase (corrupted)")
     return out
 
 
@@ -88,12 +91,13 @@ def read_npz(path: Path, what: str, keys: tuple[str, ...]) -> dict[str, np.ndarr
     """Named arrays of an .npz (no pickled objects are ever loaded)."""
     path = _exists(path, what)
     try:
-        with np.load(path, allow_pickle=False) as f:
+        # open the file here: np.load leaves its own handle open when the zip is unreadable
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as f:
             missing = [k for k in keys if k not in f.files]
             if missing:
                 raise InputError(f"{path}: not a {what} (missing arrays {missing})")
             return {k: np.asarray(f[k]) for k in keys}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
+    except (zipfile.BadZipFile, zlib.error, ValueError, OSError, EOFError, KeyError) as exc:
         raise InputError(f"{path}: not a readable {what} (truncated or corrupted: {type(exc).__name__})") from None
 
 

@@ -19,7 +19,8 @@ def write_signals(path: Path, signals: dict) -> None:
     import pyarrow.parquet as pq
 
     table = pa.table({k: pa.array(v) for k, v in signals.items()})
-    _atomic(path, lambda p: pq.write_table(table, p, compression="zstd"))
+    # page checksums let a reader tell a corrupted file from a valid one
+    _atomic(path, lambda p: pq.write_table(table, p, compression="zstd", write_page_checksum=True))
 
 
 def start_run(folder: Path) -> Path:

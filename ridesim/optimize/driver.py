@@ -45,6 +45,9 @@ class Evaluator:
             if k not in known and k not in seen:
                 todo.append([float(v) for v in x])
                 seen.add(k)
+        if todo and self.runner is None:  # rebuilding a saved state: the store must hold them all
+            raise InputError(f"--resume: {self.store.path} lacks {len(todo)} designs of the saved generations "
+                             "(files from different runs, or a corrupted store)")
         if todo:
             n_chunks = min(len(todo), 4 * self.runner.parallelism)
             chunks = [todo[i::n_chunks] for i in range(n_chunks)]
@@ -160,7 +163,8 @@ def run_optimization(spec: StudySpec, settings: Settings, out: Path,
         state_path, store_path, study_path = out / "checkpoint.npz", out / "evaluations.sqlite", out / "study.json"
         record = _study_record(spec, settings)
         state = None
-        if study_path.exists():
+        resuming = study_path.exists()
+        if resuming:
             if not settings.resume:
                 raise InputError(f"--out {out}: holds an optimisation already; pass --resume to continue "
                                  "it, or choose a new folder")
@@ -168,26 +172,25 @@ def run_optimization(spec: StudySpec, settings: Settings, out: Path,
                 raise InputError(f"--resume: the options differ from the run in {out} (see its study.json)")
             if state_path.exists():
                 state = load_state(state_path)
-        store = EvalStore(store_path)  # checks an existing store before anything is written
-        write_json_atomic(study_path, record)
-        runner = DaskRunner(settings.scheduler) if settings.scheduler else LocalRunner(settings.workers)
+        # every file is checked (and the state rebuilt from the store) before anything is written
+        store = EvalStore(store_path, must_exist=state is not None)
+        runner = None
         try:
-            evaluator = Evaluator(spec, store, runner)
+            evaluator = Evaluator(spec, store, None)
             algorithm = make_algorithm(settings.algorithm, settings.pop, len(spec.objectives), settings.seed)
             algorithm.setup(SuspensionProblem(spec, evaluator), termination=("n_gen", settings.gens),
                             seed=settings.seed, verbose=False)
             history: list[GenerationStats] = []
+            if state is not None:
+                _replay(algorithm, spec, evaluator, history, int(state["generations"]), state_path)
+                report(f"resumed after generation {len(history)} ({store.count()} evaluations stored)")
+            write_json_atomic(study_path, record)
+            store.begin_session()
+            runner = DaskRunner(settings.scheduler) if settings.scheduler else LocalRunner(settings.workers)
+            evaluator.runner = runner
             baseline = evaluator(np.ones((1, len(spec.variables))))[0]
             if not baseline.ok:
                 report(f"baseline design failed: {baseline.error}")
-            if state is not None:
-                _replay(algorithm, spec, evaluator, history, int(state["generations"]))
-                differ = mismatches(state, algorithm)
-                if evaluator.simulated or differ:
-                    raise InputError(f"--resume: {state_path} does not match {store_path} (rebuilt from the "
-                                     f"store: {evaluator.simulated} designs missing, differs in {differ}); "
-                                     "files from different runs, or a corrupted store")
-                report(f"resumed after generation {len(history)} ({store.count()} evaluations stored)")
             t_start = time.perf_counter()
             done_before = len(history)
             while algorithm.has_next():
@@ -205,17 +208,22 @@ def run_optimization(spec: StudySpec, settings: Settings, out: Path,
             result = algorithm.result()
             summary = write_results(out, spec, settings, result, baseline, history, store, evaluator)
         finally:
-            runner.close()
+            if runner is not None:
+                runner.close()
             store.close()
     return summary
 
 
-def _replay(algorithm, spec, evaluator, history, generations: int) -> None:
-    """Re-run ``generations`` generations from the store (bit-identical: same seed, same draws,
-    same objectives); nothing is simulated."""
+def _replay(algorithm, spec, evaluator, history, generations: int, state_path: Path) -> None:
+    """Re-run ``generations`` generations from the store alone (bit-identical: same seed, same
+    draws, same objectives), then check the result against the saved state."""
     for _ in range(generations):
         if not algorithm.has_next():
             break
-        sims = evaluator.simulated
         algorithm.next()
-        history.append(_population_stats(spec, algorithm, algorithm.n_gen - 1, evaluator, sims, 0.0))
+        history.append(_population_stats(spec, algorithm, algorithm.n_gen - 1, evaluator, 0, 0.0))
+    differ = mismatches(load_state(state_path), algorithm)
+    if len(history) != generations or differ:
+        raise InputError(f"--resume: {state_path} does not match {evaluator.store.path} (rebuilt from the "
+                         f"store, it differs in {differ or 'the generation count'}); files from "
+                         "different runs, or a corrupted store")

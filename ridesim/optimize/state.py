@@ -1,12 +1,13 @@
 """The optimiser's saved state, as data: ``checkpoint.npz`` (no pickle is ever loaded).
 
 After every generation the driver writes the generation count, the population's X, F and G
-and the algorithm's random generator state (pymoo >= 0.6.2 draws from ``algorithm.random_state``,
-a numpy Generator seeded by ``setup(seed=...)``; its PCG64 state is stored as JSON text). On ``--resume`` the algorithm is
-rebuilt from its settings and seed and replayed generation by generation with every
-evaluation served from the SQLite store (so nothing is simulated again), and the rebuilt
-population and random state must equal the saved ones bit for bit; anything else means the
-folder's files do not belong together, and the resume is refused.
+and the algorithm's random generator state (pymoo >= 0.6.2 draws from
+``algorithm.random_state``, a numpy Generator seeded by ``setup(seed=...)``; its PCG64 state
+is stored as JSON text). On ``--resume`` the algorithm is rebuilt from its settings and seed
+and replayed generation by generation with every evaluation served from the SQLite store
+(nothing is simulated again), and the rebuilt population and random state must equal the
+saved ones bit for bit; anything else means the folder's files do not belong together, and
+the resume is refused before anything is written.
 """
 
 from __future__ import annotations

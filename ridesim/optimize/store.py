@@ -35,9 +35,12 @@ class Evaluation:
 class EvalStore:
     """The evaluation store of one optimisation folder (an existing file is checked first)."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, must_exist: bool = False):
         self.path = Path(path)
         existed = self.path.exists() and self.path.stat().st_size > 0
+        if must_exist and not existed:
+            raise InputError(f"{self.path}: missing or empty (the evaluation store of the run to resume)")
+        self.session = None
         try:
             self.db = sqlite3.connect(self.path, timeout=60.0, isolation_level=None)
             if existed:
@@ -72,6 +75,9 @@ class EvalStore:
             "CREATE TABLE IF NOT EXISTS sessions (id INTEGER PRIMARY KEY AUTOINCREMENT, started REAL, "
             "finished REAL, simulations INTEGER DEFAULT 0)"
         )
+
+    def begin_session(self) -> None:
+        """Count this invocation's simulations from now on (called once the inputs are checked)."""
         self.session = self.db.execute("INSERT INTO sessions (started) VALUES (?)", (time.time(),)).lastrowid
 
     def get_many(self, keys: list[str]) -> dict[str, Evaluation]:
@@ -88,6 +94,8 @@ class EvalStore:
 
     def put(self, evaluation: Evaluation) -> bool:
         """Store one evaluation (and count it as this session's simulation); False if known."""
+        if self.session is None:
+            self.begin_session()
         e = asdict(evaluation)
         with self.db:
             cur = self.db.execute(
@@ -114,5 +122,6 @@ class EvalStore:
 
     def close(self) -> None:
         """Mark this session finished and close the database."""
-        self.db.execute("UPDATE sessions SET finished = ? WHERE id = ?", (time.time(), self.session))
+        if self.session is not None:
+            self.db.execute("UPDATE sessions SET finished = ? WHERE id = ?", (time.time(), self.session))
         self.db.close()

@@ -397,6 +397,7 @@ def replay(
 
 
 def main() -> None:
+    """Console entry point: run the command line, exit 130 on Ctrl-C."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     try:
         app()

@@ -88,6 +88,7 @@ def weight(a, fs_hz: float, kind: str = "Wk") -> np.ndarray:
 
 
 def rms(a) -> float:
+    """Root mean square of a signal."""
     a = np.asarray(a, dtype=float)
     return float(np.sqrt(np.mean(a * a))) if a.size else float("nan")
 
@@ -121,6 +122,7 @@ def vdv(a_w, fs_hz: float) -> float:
 
 
 def crest_factor(a_w) -> float:
+    """Crest factor: peak over RMS of a weighted signal (ISO 2631-1 6.2.1)."""
     return float(np.max(np.abs(a_w)) / rms(a_w))
 
 
@@ -219,6 +221,7 @@ OBJECTIVES = {  # study Table 2 order (REFERENCE 1.5)
 
 
 def objectives(points: dict, axles: dict) -> dict[str, float | None]:
+    """The study's objectives f1..f12 from the point and axle metrics (names.OBJECTIVES)."""
     out = {}
     for name, (kind, key, field) in OBJECTIVES.items():
         out[name] = (points if kind == "point" else axles)[key][field]

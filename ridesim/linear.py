@@ -231,6 +231,7 @@ def frf(p: LinearCar, f_hz: np.ndarray) -> np.ndarray:
 
 
 def frequency_grid(n: int = 400, f_lo: float = 0.1, f_hi: float = 80.0) -> np.ndarray:
+    """Log-spaced frequencies for the PSD route, Hz."""
     return np.geomspace(f_lo, f_hi, n)
 
 

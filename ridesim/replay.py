@@ -91,6 +91,7 @@ def _log_mesh(rec, path: str, mesh, rgba) -> None:
 
 
 def blueprint():
+    """The viewer layout: the 3-D scene beside accelerations, tyre loads and running RMS."""
     import rerun.blueprint as rrb
 
     return rrb.Blueprint(

@@ -63,10 +63,12 @@ class Road:
                 + wy * ((1 - wx) * z[iy + 1, ix] + wx * z[iy + 1, ix + 1]))
 
     def obstacle(self) -> Obstacle | None:
+        """The course's obstacle, if it has one."""
         bump = self.meta.get("bump")
         return Obstacle(**bump) if bump else None
 
     def meta_json(self) -> str:
+        """The road's metadata as JSON text (stored in road.npz)."""
         return json.dumps(self.meta, sort_keys=True)
 
 

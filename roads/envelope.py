@@ -24,6 +24,7 @@ import numpy as np
 
 @dataclass(frozen=True)
 class TandemCam:
+    """Tandem elliptical cam: semi-length a_e, semi-height b_e, exponent c_e and cam base l_s, m."""
     semi_length_m: float  # a_e
     semi_height_m: float  # b_e
     exponent: float  # c_e

@@ -26,6 +26,7 @@ ISO_CLASSES = {c: g * 1e-6 for c, g in zip("ABCDEFGH", (16, 64, 256, 1024, 4096,
 
 
 def check_class(iso_class: str) -> str:
+    """An ISO 8608 class letter, upper-cased; RoadError names the allowed classes."""
     cls = str(iso_class).upper()
     if cls not in ISO_CLASSES:
         raise RoadError(f"iso_class: {iso_class!r} is not an ISO 8608 class (allowed A-H)")

@@ -75,6 +75,7 @@ class Obstacle:
         return np.where(inside, h, 0.0)
 
     def to_dict(self) -> dict:
+        """The obstacle's parameters as a plain dict."""
         return asdict(self)
 
 

@@ -33,6 +33,7 @@ class RoadSpec:
         return _cached_road(self)
 
     def to_dict(self) -> dict:
+        """The spec as a plain dict (stored as summary.json road_spec)."""
         return asdict(self)
 
     @classmethod

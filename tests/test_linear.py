@@ -119,7 +119,7 @@ def test_solver_and_mass_conservation(lin):
     assert e @ m @ e == pytest.approx(float(sum(cached_car().model.body_mass)), rel=1e-9)
 
 
-@pytest.mark.parametrize("preset", ["baseline", "compact"])
+@pytest.mark.parametrize("preset", ["baseline", "compact", "baseline_dw"])
 def test_natural_frequencies_match_mujoco(preset):
     car = cached_car(preset)
     lin_modes = {n: f for n, f, _ in modes(LinearCar.from_car(car))}

@@ -88,3 +88,56 @@ def test_cli_bad_input_exit_2_without_traceback(tmp_path, args):
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr and r.stderr.startswith("error:")
     assert not out.exists()
+
+
+def test_a_vehicle_file_can_extend_a_preset(tmp_path):
+    car = tmp_path / "mine.toml"
+    car.write_text('base = "baseline"\nname = "mine"\n[front]\nspring_rate_n_per_m = 25000.0\n'
+                   '[rear.hardpoints]\narm_pivot = [0.50, -0.12, 0.04]\n')
+    v = load_vehicle(str(car))
+    base = load_vehicle("baseline")
+    assert v.name == "mine" and v.front.spring_rate_n_per_m == 25000.0
+    assert v.rear.hardpoints.arm_pivot == (0.50, -0.12, 0.04)
+    assert v.rear.hardpoints.spring_lower == base.rear.hardpoints.spring_lower  # merged, not replaced
+    assert v.front.damper_n_s_per_m == base.front.damper_n_s_per_m and v.body == base.body
+    # a file extending another file, by relative path
+    child = tmp_path / "child.toml"
+    child.write_text('base = "mine.toml"\n[body]\nsprung_mass_kg = 1200.0\n')
+    c = load_vehicle(str(child))
+    assert c.body.sprung_mass_kg == 1200.0 and c.front.spring_rate_n_per_m == 25000.0
+    # errors still name the field and the range
+    bad = tmp_path / "bad.toml"
+    bad.write_text('base = "baseline"\n[front]\nspring_rate_n_per_m = -3.0\n')
+    with pytest.raises(InputError, match=r"front\.spring_rate_n_per_m = -3\.0.*greater than or equal to 1000"):
+        load_vehicle(str(bad))
+    loop = tmp_path / "loop.toml"
+    loop.write_text('base = "loop.toml"\n')
+    with pytest.raises(InputError, match="nested"):
+        load_vehicle(str(loop))
+    with pytest.raises(InputError, match="neither a preset"):
+        (tmp_path / "nobase.toml").write_text('base = "no_such_preset"\n')
+        load_vehicle(str(tmp_path / "nobase.toml"))
+
+
+def test_the_double_wishbone_preset_extends_the_baseline():
+    dw, base = load_vehicle("baseline_dw"), load_vehicle("baseline")
+    assert dw.front.suspension == "double_wishbone" and dw.rear == base.rear and dw.body == base.body
+    assert dw.front.spring_rate_n_per_m == base.front.spring_rate_n_per_m  # study Table 1
+    with pytest.raises(InputError, match=r"front\.suspension.*unknown suspension type"):
+        validate({**base.model_dump(mode="json"), "front": {**base.front.model_dump(mode="json"),
+                                                             "suspension": "leaf_spring"}})
+
+
+def test_scale_accepts_every_design_variable():
+    from ridesim.names import DESIGN_VARIABLES
+
+    factors = parse_scale(",".join(f"{n}=1.5" for n in DESIGN_VARIABLES))
+    assert set(factors) == set(DESIGN_VARIABLES) and len(factors) == 6
+    v = load_vehicle("baseline", scale=factors)
+    base = load_vehicle("baseline")
+    for var in DESIGN_VARIABLES.values():
+        assert getattr(getattr(v, var.section), var.key) == pytest.approx(1.5 * getattr(getattr(base, var.section),
+                                                                                     var.key))
+    with pytest.raises(InputError, match="no rear.twist_beam_torsion|twist_beam"):
+        load_vehicle("baseline_dw", ["rear.twist_beam_torsion_n_m_per_rad=1"], {"twist_beam": 2.0}) if False \
+            else parse_scale("twist_beam=99")

@@ -57,10 +57,12 @@ def remove_stale_temporaries(folder: Path) -> None:
 
 
 def write_text_atomic(path: Path, text: str) -> None:
+    """Write a text file atomically."""
     _atomic(path, lambda p: p.write_text(text))
 
 
 def write_json_atomic(path: Path, data: Any) -> None:
+    """Write JSON (numpy values converted) atomically."""
     _atomic(path, lambda p: p.write_text(json.dumps(data, indent=2, default=_json_default) + "\n"))
 
 

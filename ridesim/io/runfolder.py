@@ -24,6 +24,8 @@ def write_signals(path: Path, signals: dict) -> None:
 
 
 def start_run(folder: Path) -> Path:
+    """Make the folder; remove its old summary.json (not complete until rewritten) and stale
+    temporary files."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "summary.json").unlink(missing_ok=True)
@@ -43,4 +45,5 @@ def write_run_data(folder: Path, result) -> None:
 
 
 def finish_run(folder: Path, summary: dict) -> None:
+    """Write summary.json, last: its presence marks a complete run."""
     write_json_atomic(Path(folder) / "summary.json", summary)

@@ -21,6 +21,7 @@ from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNERS, WHEEL_SPIN, corner
 
 @dataclass(frozen=True)
 class Mode:
+    """One mode of the multibody car: name, undamped natural frequency (Hz), damping ratio."""
     name: str
     frequency_hz: float  # undamped natural frequency |s| / 2 pi
     damping_ratio: float

@@ -96,6 +96,7 @@ class Settings:
     weights: tuple[float, ...] | None = None  # pseudo-weights for the compromise (equal if None)
 
     def check(self, n_obj: int) -> Settings:
+        """Validate the settings (InputError names the option and its range)."""
         if not (4 <= self.pop <= 10000):
             raise InputError(f"--pop = {self.pop}: allowed range [4, 10000]")
         if not (1 <= self.gens <= 10000):

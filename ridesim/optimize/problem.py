@@ -42,6 +42,7 @@ class StudySpec:
     objectives: tuple[str, ...] = OBJECTIVE_NAMES
 
     def check(self) -> StudySpec:
+        """Validate the problem (InputError names the option and its range)."""
         for v in self.variables:
             if v not in DESIGN_VARIABLES:
                 raise InputError(f"--variables: {v!r} unknown (allowed {', '.join(DESIGN_VARIABLES)})")
@@ -68,6 +69,7 @@ class StudySpec:
         return hashlib.sha256(blob.encode()).hexdigest()
 
     def design_key(self, x) -> str:
+        """Store key of one design vector: bit-exact factors plus the result key."""
         exact = [float(v).hex() for v in x]  # bit-exact: a design is stored once
         return hashlib.sha256((self.result_key() + json.dumps(exact)).encode()).hexdigest()[:32]
 

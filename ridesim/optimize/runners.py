@@ -27,6 +27,7 @@ class LocalRunner:
             self.pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
 
     def map(self, spec: StudySpec, chunks: list[list]) -> Iterator[list[Evaluation]]:
+        """Evaluate chunks of designs; yields each chunk's evaluations as it finishes."""
         if self.pool is None:
             for chunk in chunks:
                 yield evaluate_designs(spec, chunk)
@@ -38,6 +39,7 @@ class LocalRunner:
             yield fut.result()
 
     def close(self) -> None:
+        """Release the workers."""
         if self.pool is not None:
             self.pool.shutdown(cancel_futures=True)
 
@@ -58,6 +60,7 @@ class DaskRunner:
             raise InputError(f"--scheduler {address}: cannot connect ({exc})") from None
 
     def map(self, spec: StudySpec, chunks: list[list]) -> Iterator[list[Evaluation]]:
+        """Evaluate chunks of designs; yields each chunk's evaluations as it finishes."""
         from distributed import as_completed
 
         # the spec is a few kB: sent with each chunk (no scattered data whose release could race)
@@ -66,6 +69,7 @@ class DaskRunner:
             yield fut.result()
 
     def close(self) -> None:
+        """Release the workers."""
         self.client.close()
 
     @property

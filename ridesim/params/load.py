@@ -29,14 +29,15 @@ def _format_validation_error(err: ValidationError, source: str) -> str:
         # a discriminated union adds the suspension tag to the location: drop it, users
         # write front.spring_rate_n_per_m
         parts = [str(p) for p in e["loc"]]
-        if len(parts) > 2 and parts[0] in ("front", "rear") and parts[1] in SUSPENSION_TAGS:
+        if len(parts) > 1 and parts[0] in ("front", "rear") and parts[1] in SUSPENSION_TAGS:
             del parts[1]
         loc = ".".join(parts)
         value = e.get("input")
         shown = "" if isinstance(value, dict) else f" = {value!r}"
         message = e["msg"]
-        if e["type"] == "union_tag_invalid":
-            message = f"unknown suspension type (allowed {e['ctx']['expected_tags']})"
+        if e["type"] in ("union_tag_invalid", "union_tag_not_found"):
+            loc, shown = f"{loc}.suspension", f" = {e.get('ctx', {}).get('tag', '')!r}"
+            message = f"unknown suspension type (allowed {e.get('ctx', {}).get('expected_tags', '')})"
         lines.append(f"  {loc or '(top level)'}{shown}: {message}")
     return "\n".join(lines)
 

@@ -80,6 +80,7 @@ class Unsprung(_Model):
     front_axle_share: float = Field(gt=0.05, lt=0.95)
 
     def corner_mass_kg(self, axle: str) -> float:
+        """Unsprung mass of one corner of an axle, kg."""
         share = self.front_axle_share if axle == "front" else 1.0 - self.front_axle_share
         return 0.5 * self.total_mass_kg * share
 
@@ -192,7 +193,7 @@ class _Axle(_Model):
     def _check_shares(self, *names: str):
         total = sum(getattr(self, n) for n in names)
         if abs(total - 1.0) > 1e-6:
-            raise ValueError(f"{' + '.join(names)} must sum to 1 (got {total:.4f})")
+            raise ValueError(f"mass shares must sum to 1: {' + '.join(names)} = {total:.4f}")
         return self
 
 

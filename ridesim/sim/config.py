@@ -28,6 +28,7 @@ class SimConfig:
     max_wall_s: float = 120.0  # a run still going after this much wall time fails (never hangs)
 
     def validate(self) -> SimConfig:
+        """Check every setting against its allowed range; returns self."""
         checks = [
             ("speed_kmh", self.speed_kmh, 5.0, 150.0),
             ("timestep_s", self.timestep_s, 1e-5, 0.004),
@@ -59,6 +60,7 @@ class SimConfig:
         return self.speed_kmh / 3.6
 
     def to_dict(self) -> dict:
+        """The settings as a plain dict."""
         return asdict(self)
 
     @classmethod

@@ -27,6 +27,7 @@ class Element:
     part: str
 
     def name(self, corner: str) -> str:
+        """MJCF name of this element at a corner."""
         return corner_part(corner, self.part)
 
     def design_length(self, m: mujoco.MjModel, corner: str) -> float | None:
@@ -34,6 +35,7 @@ class Element:
         return 0.0 if self.kind == "joint" else None
 
     def length(self, m: mujoco.MjModel, d: mujoco.MjData, corner: str) -> float:
+        """Current length (a joint: its coordinate), m."""
         if self.kind == "joint":
             return float(d.qpos[m.joint(self.name(corner)).qposadr[0]])
         return float(d.ten_length[m.tendon(self.name(corner)).id])
@@ -75,6 +77,7 @@ class Suspension:
         return corner_names(corner) | {p: corner_part(corner, p) for p in self.parts}
 
     def corner_context(self, vehicle, axle: str, corner: str, wc, cog, preload, contact) -> dict:
+        """Template context of one corner: positions relative to the parent bodies, masses, rates."""
         raise NotImplementedError
 
     def axle_context(self, vehicle, axle: str, corners: list[dict]) -> dict:
@@ -95,6 +98,7 @@ class Suspension:
 
 
 def mirror(p, side: float) -> np.ndarray:
+    """A left-side point mirrored to the given side (+1 left, -1 right)."""
     return np.array([p[0], side * p[1], p[2]], dtype=float)
 
 
@@ -105,10 +109,12 @@ def hardpoints_in_world(hardpoints, wheel_centre, corner: str) -> dict[str, np.n
 
 
 def box_inertia(mass: float, size: float) -> list[float]:
+    """Diagonal inertia of a cube of edge ``size`` (a part whose shape is not modelled)."""
     return [mass * size * size / 6.0] * 3
 
 
 def wheel_context(vehicle, mass: float) -> dict:
+    """Wheel body mass, inertia and tyre visual size."""
     r, w = vehicle.tyre.unloaded_radius_m, vehicle.tyre.width_m
     # rim-and-tyre ring: about 0.6 of a solid disc's polar inertia
     iyy = 0.6 * 0.5 * mass * r * r

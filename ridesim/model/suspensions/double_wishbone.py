@@ -21,6 +21,8 @@ from ridesim.model.suspensions.base import (
 
 
 class DoubleWishbone(Suspension):
+    """Double-wishbone corner: lower and upper arm hinges, the knuckle on the lower ball joint,
+    the upper ball joint and the tie rod closed by equalities."""
     kind = "double_wishbone"
     template = "suspensions/double_wishbone.xml.j2"
     joints = ("lower_arm", "ball_joint", "upper_arm")
@@ -32,6 +34,7 @@ class DoubleWishbone(Suspension):
     damper = Element("tendon", "damper")
 
     def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
+        """Template context of one double-wishbone corner."""
         ax = vehicle.axle(axle)
         P = hardpoints_in_world(ax.hardpoints, wc, corner)
         m_corner = vehicle.unsprung.corner_mass_kg(axle)

@@ -21,6 +21,7 @@ from ridesim.model.suspensions.base import (
 
 
 class MacPherson(Suspension):
+    """MacPherson corner: lower arm hinge, knuckle ball joint, strut slide closed at the top mount, tie rod."""
     kind = "macpherson"
     template = "suspensions/macpherson.xml.j2"
     joints = ("lower_arm", "ball_joint", "strut")
@@ -31,6 +32,7 @@ class MacPherson(Suspension):
     damper = Element("joint", "strut")
 
     def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
+        """Template context of one MacPherson corner."""
         fa = vehicle.axle(axle)
         P = hardpoints_in_world(fa.hardpoints, wc, corner)
         m_corner = vehicle.unsprung.corner_mass_kg(axle)

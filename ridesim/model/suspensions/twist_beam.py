@@ -22,6 +22,7 @@ from ridesim.names import TWIST_BEAM
 
 
 class TwistBeam(Suspension):
+    """Twist-beam axle: trailing-arm hinges coupled by the beam's torsion."""
     kind = "twist_beam"
     template = "suspensions/twist_beam.xml.j2"
     joints = ("trailing_arm",)
@@ -30,6 +31,7 @@ class TwistBeam(Suspension):
     damper = Element("tendon", "damper")
 
     def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
+        """Template context of one trailing arm."""
         ra = vehicle.axle(axle)
         P = hardpoints_in_world(ra.hardpoints, wc, corner)
         m_corner = vehicle.unsprung.corner_mass_kg(axle)
@@ -59,10 +61,12 @@ class TwistBeam(Suspension):
         }
 
     def axle_context(self, vehicle, axle, corners) -> dict:
+        """The axle's corners plus the beam (a fixed tendon over both arm hinges)."""
         return super().axle_context(vehicle, axle, corners) | {
             "beam": {"name": TWIST_BEAM, "stiffness": vehicle.axle(axle).twist_beam_torsion_n_m_per_rad}}
 
     def axle_report(self, vehicle, axle, kinematics) -> dict:
+        """The beam's equivalent anti-roll rate between the wheel centres."""
         g = abs(kinematics.arm_angle_per_m)
         # the beam as an equivalent anti-roll spring between the two wheel centres
         rate = vehicle.axle(axle).twist_beam_torsion_n_m_per_rad * g * g

@@ -26,12 +26,12 @@ import numpy as np
 import scipy.linalg
 
 from ridesim import comfort
-from ridesim.names import AXLE_CORNERS, CORNERS, DESIGN_VARIABLES, POINTS, STUDY_VARIABLES
+from ridesim.names import AXLE_CORNERS, CORNERS, DESIGN_VARIABLES, POINTS, STUDY_VARIABLES, point_az, susp_defl
 from roads.iso8608 import coherence, time_psd
 
 _AXLE_SLICE = {"front": slice(0, 2), "rear": slice(2, 4)}
-OUTPUTS = ([f"{p}_az" for p in POINTS] + [f"{c}_tire_dyn_n" for c in CORNERS]
-           + [f"{c}_susp_defl_m" for c in CORNERS])
+OUTPUTS = ([point_az(p) for p in POINTS] + [f"{c}_tire_dyn_n" for c in CORNERS]
+           + [susp_defl(c) for c in CORNERS])
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 from ridesim import comfort
 from ridesim.errors import InputError, RunFailed
 from ridesim.io.readers import read_model, read_poses, read_signals, read_summary
-from ridesim.names import CORNERS, HUB, POINTS, corner_part, signal_columns, tire_fz
+from ridesim.names import CORNERS, HUB, POINTS, corner_part, point_az_wk, signal_columns, tire_fz
 from roads.courses import Road
 from roads.errors import RoadError
 from roads.spec import RoadSpec
@@ -98,9 +98,9 @@ def blueprint():
         rrb.Horizontal(
             rrb.Spatial3DView(origin="world", name="car and road"),
             rrb.Vertical(
-                rrb.TimeSeriesView(origin="signals", contents=[f"signals/{p}_az_wk" for p in POINTS],
+                rrb.TimeSeriesView(origin="signals", contents=[f"signals/{point_az_wk(p)}" for p in POINTS],
                                    name="Wk-weighted accelerations"),
-                rrb.TimeSeriesView(origin="signals", contents=[f"signals/{c}_tire_fz_n" for c in CORNERS],
+                rrb.TimeSeriesView(origin="signals", contents=[f"signals/{tire_fz(c)}" for c in CORNERS],
                                    name="tyre loads"),
                 rrb.TimeSeriesView(origin="signals", contents=["signals/rms_local/**", "signals/rms_global/**"],
                                    name="running RMS"),
@@ -180,7 +180,7 @@ def record_run(run_dir: Path, rrd: Path | None = None, spawn: bool = False, app_
     for kind in ("local", "global"):
         window = summary["windows_s"][kind]
         for p in POINTS:
-            curve = comfort.running_rms(sig[f"{p}_az_wk"], fs, window)
+            curve = comfort.running_rms(sig[point_az_wk(p)], fs, window)
             ok = np.isfinite(curve)
             rec.send_columns(f"signals/rms_{kind}/{p}", indexes=[rr.TimeColumn("sim_time", duration=t_sig[ok])],
                              columns=rr.Scalars.columns(scalars=curve[ok]))

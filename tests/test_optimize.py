@@ -179,3 +179,16 @@ def test_reference_direction_algorithms_run(tmp_path, algorithm):
                                Settings(pop=12, gens=2, algorithm=algorithm, seed=2, workers=2), tmp_path,
                                progress=False)
     assert summary["evaluations_stored"] == 25 and summary["best"] is not None
+
+
+def test_double_wishbone_car_optimises(tmp_path):
+    """The optimiser runs on the double-wishbone car unchanged (architecture issue)."""
+    out = tmp_path / "dw"
+    r = subprocess.run([sys.executable, "-m", "ridesim", "optimize", "--vehicle", "baseline_dw", "--pop", "6",
+                        "--gens", "2", "--workers", "2", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    best = json.loads((out / "best.json").read_text())
+    assert best["evaluations_stored"] == 13 and best["best"] is not None
+    assert best["baseline"]["ok"] and all(np.isfinite(list(best["baseline"]["objectives"].values())))
+    study = json.loads((out / "study.json").read_text())
+    assert study["vehicle"]["front"]["suspension"] == "double_wishbone"

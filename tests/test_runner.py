@@ -23,14 +23,15 @@ def read_csv(path):
         return list(csv.DictReader(fh))
 
 
-@pytest.fixture(scope="module")
-def vehicle():
-    return load_vehicle("baseline")
+@pytest.fixture(scope="module", params=["baseline", "baseline_dw"])
+def vehicle(request):
+    """Every runner check runs on each suspension type (MacPherson and double-wishbone fronts)."""
+    return load_vehicle(request.param)
 
 
 def test_flat_road_is_quiet_and_loads_static(vehicle):
     road = make_course("flat", length_m=100)
-    res = simulate(vehicle, road, SimConfig(speed_kmh=50, duration_s=3.0), car=cached_car())
+    res = simulate(vehicle, road, SimConfig(speed_kmh=50, duration_s=3.0), car=cached_car(vehicle.name))
     assert res.ok, res.error
     for p in POINTS:
         assert np.sqrt(np.mean(res.signals[f"{p}_az"] ** 2)) < 0.005
@@ -44,7 +45,7 @@ def test_flat_road_is_quiet_and_loads_static(vehicle):
 def smooth_bump_run(vehicle):
     road = make_course("bump", iso_class="none")
     cfg = SimConfig(speed_kmh=30)
-    return road, cfg, simulate(vehicle, road, cfg, car=cached_car())
+    return road, cfg, simulate(vehicle, road, cfg, car=cached_car(vehicle.name))
 
 
 def test_lane_wide_bump_left_equals_right(smooth_bump_run):
@@ -98,7 +99,7 @@ def test_loop_closure_over_the_bump(smooth_bump_run):
 def test_objectives_finite_positive_on_the_study_course(vehicle):
     road = make_course("bump")
     cfg = SimConfig(speed_kmh=30)
-    res = simulate(vehicle, road, cfg, car=cached_car())
+    res = simulate(vehicle, road, cfg, car=cached_car(vehicle.name))
     assert res.ok, res.error
     summary = build_summary(res, vehicle, road, cfg)
     obj = summary["objectives"]

@@ -16,10 +16,10 @@ from pydantic import ValidationError
 
 from ridesim.errors import InputError
 from ridesim.names import DESIGN_VARIABLES
-from ridesim.params.schema import Vehicle
+from ridesim.params.schema import AXLE_TYPES, Vehicle
 
 SCALE_RANGE = (0.05, 20.0)  # accepted range for a design-variable factor on the command line
-SUSPENSION_TAGS = ("macpherson", "double_wishbone", "twist_beam")
+SUSPENSION_TAGS = tuple(AXLE_TYPES)  # the suspension types the schema knows
 MAX_BASE_DEPTH = 8  # a chain of `base =` files longer than this is refused (catches cycles)
 
 

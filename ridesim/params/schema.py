@@ -244,6 +244,8 @@ class TwistBeamAxle(_Axle):
 FrontAxle = MacPhersonAxle
 RearAxle = TwistBeamAxle
 
+AXLE_TYPES = {cls.model_fields["suspension"].default: cls
+              for cls in (MacPhersonAxle, DoubleWishboneAxle, TwistBeamAxle)}
 FRONT_SUSPENSIONS = Annotated[MacPhersonAxle | DoubleWishboneAxle, Field(discriminator="suspension")]
 REAR_SUSPENSIONS = Annotated[TwistBeamAxle, Field(discriminator="suspension")]
 # an axle file without the key is the original car: MacPherson front, twist-beam rear

@@ -36,6 +36,31 @@ def _dist(a, b) -> float:
     return math.dist(a, b)
 
 
+def _require(ok: bool, message: str) -> None:
+    if not ok:
+        raise ValueError(message)
+
+
+def _check_arm(prefix: str, hardpoints, label: str) -> None:
+    """An A-arm: a hinge axis {prefix}_front-{prefix}_rear and an outer ball joint off that axis."""
+    front, rear, outer = (getattr(hardpoints, f"{prefix}_{k}") for k in ("front", "rear", "outer"))
+    _require(_dist(front, rear) >= 0.05, f"{prefix}_front and {prefix}_rear must be >= 0.05 m apart (the {label}'s "
+             "hinge axis)")
+    _require(_distance_to_axis(outer, front, rear) >= 0.1, f"{prefix}_outer must lie >= 0.1 m from the {label}'s "
+             "hinge axis")
+
+
+def _check_spring_damper(hardpoints) -> None:
+    h = hardpoints
+    _require(_dist(h.spring_lower, h.spring_upper) >= 0.1, "spring_upper must be >= 0.1 m from spring_lower")
+    _require(_dist(h.damper_lower, h.damper_upper) >= 0.15, "damper_upper must be >= 0.15 m from damper_lower")
+
+
+def _check_tie_rod(hardpoints) -> None:
+    _require(_dist(hardpoints.tie_rod_outer, hardpoints.tie_rod_inner) >= 0.1,
+             "tie rod (tie_rod_outer to tie_rod_inner) must be >= 0.1 m long")
+
+
 def _distance_to_axis(point, a, b) -> float:
     """Distance of a point from the line through a and b."""
     ax = [q - p for p, q in zip(a, b)]
@@ -112,16 +137,11 @@ class MacPhersonHardpoints(_Model):
 
     @model_validator(mode="after")
     def _linkage_possible(self):
-        if _dist(self.lca_front, self.lca_rear) < 0.05:
-            raise ValueError("lca_front and lca_rear must be >= 0.05 m apart (the arm's hinge axis)")
-        if _distance_to_axis(self.lca_outer, self.lca_front, self.lca_rear) < 0.1:
-            raise ValueError("lca_outer must lie >= 0.1 m from the lower arm's hinge axis")
-        if self.strut_top[2] - self.strut_lower[2] < 0.2:
-            raise ValueError("strut_top must be >= 0.2 m above strut_lower")
-        if _dist(self.tie_rod_outer, self.tie_rod_inner) < 0.1:
-            raise ValueError("tie rod (tie_rod_outer to tie_rod_inner) must be >= 0.1 m long")
-        if _dist(self.tie_rod_outer, self.lca_outer) < 0.05:
-            raise ValueError("tie_rod_outer must be >= 0.05 m from lca_outer (steering arm)")
+        _check_arm("lca", self, "lower arm")
+        _require(self.strut_top[2] - self.strut_lower[2] >= 0.2, "strut_top must be >= 0.2 m above strut_lower")
+        _check_tie_rod(self)
+        _require(_dist(self.tie_rod_outer, self.lca_outer) >= 0.05,
+                 "tie_rod_outer must be >= 0.05 m from lca_outer (steering arm)")
         return self
 
 
@@ -136,12 +156,9 @@ class TwistBeamHardpoints(_Model):
 
     @model_validator(mode="after")
     def _linkage_possible(self):
-        if _dist(self.arm_pivot, (0.0, self.arm_pivot[1], 0.0)) < 0.15:
-            raise ValueError("arm_pivot must be >= 0.15 m from the wheel centre in the x-z plane")
-        if _dist(self.spring_lower, self.spring_upper) < 0.1:
-            raise ValueError("spring_upper must be >= 0.1 m from spring_lower")
-        if _dist(self.damper_lower, self.damper_upper) < 0.15:
-            raise ValueError("damper_upper must be >= 0.15 m from damper_lower")
+        _require(_dist(self.arm_pivot, (0.0, self.arm_pivot[1], 0.0)) >= 0.15,
+                 "arm_pivot must be >= 0.15 m from the wheel centre in the x-z plane")
+        _check_spring_damper(self)
         return self
 
 
@@ -163,22 +180,14 @@ class DoubleWishboneHardpoints(_Model):
 
     @model_validator(mode="after")
     def _linkage_possible(self):
-        for arm in ("lca", "uca"):
-            front, rear, outer = (getattr(self, f"{arm}_{k}") for k in ("front", "rear", "outer"))
-            if _dist(front, rear) < 0.05:
-                raise ValueError(f"{arm}_front and {arm}_rear must be >= 0.05 m apart (the arm's hinge axis)")
-            if _distance_to_axis(outer, front, rear) < 0.1:
-                raise ValueError(f"{arm}_outer must lie >= 0.1 m from the arm's hinge axis")
-        if self.uca_outer[2] - self.lca_outer[2] < 0.15:
-            raise ValueError("uca_outer must be >= 0.15 m above lca_outer (the kingpin axis)")
-        if _dist(self.spring_lower, self.spring_upper) < 0.1:
-            raise ValueError("spring_upper must be >= 0.1 m from spring_lower")
-        if _dist(self.damper_lower, self.damper_upper) < 0.15:
-            raise ValueError("damper_upper must be >= 0.15 m from damper_lower")
-        if _dist(self.tie_rod_outer, self.tie_rod_inner) < 0.1:
-            raise ValueError("tie rod (tie_rod_outer to tie_rod_inner) must be >= 0.1 m long")
-        if _distance_to_axis(self.tie_rod_outer, self.lca_outer, self.uca_outer) < 0.05:
-            raise ValueError("tie_rod_outer must be >= 0.05 m from the kingpin axis (steering arm)")
+        _check_arm("lca", self, "lower arm")
+        _check_arm("uca", self, "upper arm")
+        _require(self.uca_outer[2] - self.lca_outer[2] >= 0.15,
+                 "uca_outer must be >= 0.15 m above lca_outer (the kingpin axis)")
+        _check_spring_damper(self)
+        _check_tie_rod(self)
+        _require(_distance_to_axis(self.tie_rod_outer, self.lca_outer, self.uca_outer) >= 0.05,
+                 "tie_rod_outer must be >= 0.05 m from the kingpin axis (steering arm)")
         return self
 
 

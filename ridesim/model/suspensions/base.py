@@ -97,6 +97,22 @@ class Suspension:
 # --- helpers for the corner contexts --------------------------------------------------------
 
 
+def corner_setup(vehicle, axle: str, corner: str, wc):
+    """(axle parameters, hardpoints placed in the world at this corner, the corner's unsprung mass)."""
+    params = vehicle.axle(axle)
+    return params, hardpoints_in_world(params.hardpoints, wc, corner), vehicle.unsprung.corner_mass_kg(axle)
+
+
+def a_arm_context(P, prefix: str, parent, mass: float, size: float) -> dict:
+    """Body of an A-arm hinged at ``{prefix}_front``-``{prefix}_rear`` with its outer joint
+    ``{prefix}_outer``: position (relative to ``parent``), hinge axis, the rear pivot and the
+    outer joint in the arm's frame, and its mass, CoM and inertia."""
+    front, rear, outer = (P[f"{prefix}_{k}"] for k in ("front", "rear", "outer"))
+    hinge = rear - front
+    return {"pos": front - parent, "axis": hinge / np.linalg.norm(hinge), "rear": hinge, "outer": outer - front,
+            "com": (front + rear + outer) / 3.0 - front, "mass": mass, "inertia": box_inertia(mass, size)}
+
+
 def mirror(p, side: float) -> np.ndarray:
     """A left-side point mirrored to the given side (+1 left, -1 right)."""
     return np.array([p[0], side * p[1], p[2]], dtype=float)

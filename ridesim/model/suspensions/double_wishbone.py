@@ -13,8 +13,9 @@ import numpy as np
 from ridesim.model.suspensions.base import (
     Element,
     Suspension,
+    a_arm_context,
     box_inertia,
-    hardpoints_in_world,
+    corner_setup,
     stop_range,
     wheel_context,
 )
@@ -35,39 +36,23 @@ class DoubleWishbone(Suspension):
 
     def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
         """Template context of one double-wishbone corner."""
-        ax = vehicle.axle(axle)
-        P = hardpoints_in_world(ax.hardpoints, wc, corner)
-        m_corner = vehicle.unsprung.corner_mass_kg(axle)
-        lower, upper = P["lca_rear"] - P["lca_front"], P["uca_rear"] - P["uca_front"]
-        lower_mass, upper_mass = ax.lower_arm_mass_share * m_corner, ax.upper_arm_mass_share * m_corner
+        ax, P, m_corner = corner_setup(vehicle, axle, corner, wc)
         knuckle_mass = ax.knuckle_mass_share * m_corner
         spring_len = float(np.linalg.norm(P["spring_upper"] - P["spring_lower"]))
         return {
             "names": self.names(corner),
-            "lower_pos": P["lca_front"] - cog,
-            "lower_axis": lower / np.linalg.norm(lower),
+            "lower": a_arm_context(P, "lca", cog, ax.lower_arm_mass_share * m_corner, 0.3),
+            "upper": a_arm_context(P, "uca", cog, ax.upper_arm_mass_share * m_corner, 0.25),
             # bump and rebound stops on the lower-arm hinge
             "arm_range": stop_range(preload.arm_angle_per_m.get(corner), ax),
-            "lower_rear": lower,
-            "lower_com": (P["lca_front"] + P["lca_rear"] + P["lca_outer"]) / 3.0 - P["lca_front"],
-            "lower_mass": lower_mass,
-            "lower_inertia": box_inertia(lower_mass, 0.3),
             "spring_lower": P["spring_lower"] - P["lca_front"],
             "damper_lower": P["damper_lower"] - P["lca_front"],
-            "knuckle_pos": P["lca_outer"] - P["lca_front"],
             "knuckle_com": (P["lca_outer"] + P["uca_outer"] + wc) / 3.0 - P["lca_outer"],
             "knuckle_mass": knuckle_mass,
             "knuckle_inertia": box_inertia(knuckle_mass, 0.25),
             "upper_joint": P["uca_outer"] - P["lca_outer"],
             "wheel_pos": wc - P["lca_outer"],
             "tie_outer": P["tie_rod_outer"] - P["lca_outer"],
-            "upper_pos": P["uca_front"] - cog,
-            "upper_axis": upper / np.linalg.norm(upper),
-            "upper_rear": upper,
-            "upper_outer": P["uca_outer"] - P["uca_front"],
-            "upper_com": (P["uca_front"] + P["uca_rear"] + P["uca_outer"]) / 3.0 - P["uca_front"],
-            "upper_mass": upper_mass,
-            "upper_inertia": box_inertia(upper_mass, 0.25),
             "spring_upper": P["spring_upper"] - cog,
             "damper_upper": P["damper_upper"] - cog,
             "tie_inner": P["tie_rod_inner"] - cog,

@@ -13,8 +13,9 @@ import numpy as np
 from ridesim.model.suspensions.base import (
     Element,
     Suspension,
+    a_arm_context,
     box_inertia,
-    hardpoints_in_world,
+    corner_setup,
     stop_range,
     wheel_context,
 )
@@ -33,25 +34,15 @@ class MacPherson(Suspension):
 
     def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
         """Template context of one MacPherson corner."""
-        fa = vehicle.axle(axle)
-        P = hardpoints_in_world(fa.hardpoints, wc, corner)
-        m_corner = vehicle.unsprung.corner_mass_kg(axle)
-        hinge = P["lca_rear"] - P["lca_front"]
+        fa, P, m_corner = corner_setup(vehicle, axle, corner, wc)
         strut = P["strut_top"] - P["strut_lower"]
         knuckle_com = (P["lca_outer"] + P["strut_lower"] + wc) / 3.0
-        arm_mass = fa.arm_mass_share * m_corner
         knuckle_mass = fa.knuckle_mass_share * m_corner
         return {
             "names": self.names(corner),
-            "arm_pos": P["lca_front"] - cog,
-            "arm_axis": hinge / np.linalg.norm(hinge),
+            "arm": a_arm_context(P, "lca", cog, fa.arm_mass_share * m_corner, 0.3),
             # bump and rebound stops on the arm hinge (its subtree inertia makes the stop stiff)
             "arm_range": stop_range(preload.arm_angle_per_m.get(corner), fa),
-            "arm_rear": hinge,
-            "arm_com": (P["lca_front"] + P["lca_rear"] + P["lca_outer"]) / 3.0 - P["lca_front"],
-            "arm_mass": arm_mass,
-            "arm_inertia": box_inertia(arm_mass, 0.3),
-            "knuckle_pos": P["lca_outer"] - P["lca_front"],
             "knuckle_com": knuckle_com - P["lca_outer"],
             "knuckle_mass": knuckle_mass,
             "knuckle_inertia": box_inertia(knuckle_mass, 0.25),

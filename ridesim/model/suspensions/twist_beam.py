@@ -14,7 +14,7 @@ from ridesim.model.suspensions.base import (
     Element,
     Suspension,
     box_inertia,
-    hardpoints_in_world,
+    corner_setup,
     stop_range,
     wheel_context,
 )
@@ -32,9 +32,7 @@ class TwistBeam(Suspension):
 
     def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
         """Template context of one trailing arm."""
-        ra = vehicle.axle(axle)
-        P = hardpoints_in_world(ra.hardpoints, wc, corner)
-        m_corner = vehicle.unsprung.corner_mass_kg(axle)
+        ra, P, m_corner = corner_setup(vehicle, axle, corner, wc)
         pivot = P["arm_pivot"]
         spring_len = float(np.linalg.norm(P["spring_upper"] - P["spring_lower"]))
         arm_mass = ra.arm_mass_share * m_corner

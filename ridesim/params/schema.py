@@ -111,9 +111,16 @@ class Unsprung(_Model):
 
 
 class Tyre(_Model):
-    """Vertical tyre properties (not given by the study; REFERENCE 1.1 typical values)."""
+    """Vertical tyre properties (not given by the study; REFERENCE 1.1 typical values and the
+    public TNO car205_60R15 MF-Swift 6.2 property file, REFERENCE 5.1).
 
-    vertical_stiffness_n_per_m: float = Field(ge=2.0e4, le=2.0e6)
+    Vertical law (MF-Tyre): F = Fz0 (q1 x + q2 x^2), x = deflection / R0, with
+    q1 = sqrt((Cz R0 / Fz0)^2 - 4 q2) so that the stiffness at the nominal load Fz0 is Cz;
+    q2 = 0 is a linear spring of rate Cz. Bottoming: beyond the depth R0 - rim radius -
+    bottom offset the rim meets the road through the tyre, with ``bottom_stiffness``.
+    """
+
+    vertical_stiffness_n_per_m: float = Field(ge=2.0e4, le=2.0e6)  # Cz at the nominal load
     vertical_damping_n_s_per_m: float = Field(ge=0.0, le=1.0e4)
     unloaded_radius_m: float = Field(ge=0.15, le=0.6)
     width_m: float = Field(ge=0.08, le=0.5)
@@ -122,6 +129,75 @@ class Tyre(_Model):
     cam_semi_length_ratio: float = Field(ge=0.2, le=2.0)  # a_e / R0
     cam_semi_height_ratio: float = Field(ge=0.05, le=2.0)  # b_e / R0
     cam_exponent: float = Field(ge=1.0, le=10.0)  # c_e
+    # defaults: the linear, bottoming-free tyre of the first version (old vehicle files load)
+    nominal_load_n: float = Field(default=4000.0, ge=500.0, le=50000.0)  # Fz0 (FNOMIN)
+    quadratic_stiffness_coeff: float = Field(default=0.0, ge=0.0, le=100.0)  # q_Fz2 (Q_FZ2)
+    rim_radius_m: float | None = Field(default=None, ge=0.05, le=0.55)  # RIM_RADIUS; None: no bottoming
+    bottom_offset_m: float = Field(default=0.01, ge=0.0, le=0.1)  # BOTTOM_OFFST
+    bottom_stiffness_n_per_m: float = Field(default=2.0e6, ge=1.0e4, le=1.0e8)  # BOTTOM_STIFF
+    belt_mass_kg: float = Field(default=7.7, gt=0.0, le=50.0)  # BELT_MASS (ring model)
+    belt_frequency_hz: float = Field(default=76.6, ge=20.0, le=300.0)  # FREQ_LONG: belt on the rim
+    belt_damping_ratio: float = Field(default=0.05, ge=0.0, le=1.0)  # DAMP_LONG
+    file: str | None = None  # the .tir property file the values came from (recorded, not read here)
+    file_sha256: str | None = None
+
+    @model_validator(mode="after")
+    def _law_possible(self):
+        q1_sq = (self.vertical_stiffness_n_per_m * self.unloaded_radius_m / self.nominal_load_n) ** 2
+        if q1_sq <= 4.0 * self.quadratic_stiffness_coeff:
+            raise ValueError(f"quadratic_stiffness_coeff = {self.quadratic_stiffness_coeff}: must be below "
+                             f"(Cz R0 / Fz0)^2 / 4 = {q1_sq / 4:.3g} (else the law has no positive linear term)")
+        if self.rim_radius_m is not None and self.bottoming_depth_m < 0.01:
+            raise ValueError("rim_radius_m + bottom_offset_m must stay >= 0.01 m below unloaded_radius_m")
+        return self
+
+    @property
+    def linear_coeff(self) -> float:
+        """q_Fz1 of the MF vertical law (keeps the stiffness Cz at the nominal load)."""
+        q1_sq = (self.vertical_stiffness_n_per_m * self.unloaded_radius_m / self.nominal_load_n) ** 2
+        return math.sqrt(q1_sq - 4.0 * self.quadratic_stiffness_coeff)
+
+    @property
+    def bottoming_depth_m(self) -> float:
+        """Deflection where the rim starts to bottom (inf without a rim radius)."""
+        if self.rim_radius_m is None:
+            return math.inf
+        return self.unloaded_radius_m - self.rim_radius_m - self.bottom_offset_m
+
+    def force_n(self, deflection_m):
+        """Static vertical force of the tyre (N) at a deflection (m); 0 when not in contact."""
+        d = np.maximum(np.asarray(deflection_m, dtype=float), 0.0)
+        r0, q2 = self.unloaded_radius_m, self.quadratic_stiffness_coeff
+        if q2 == 0.0:
+            force = self.vertical_stiffness_n_per_m * d
+        else:
+            x = d / r0
+            force = self.nominal_load_n * (self.linear_coeff * x + q2 * x * x)
+        if self.rim_radius_m is not None:
+            force = force + self.bottom_stiffness_n_per_m * np.maximum(d - self.bottoming_depth_m, 0.0)
+        return force
+
+    def deflection_m(self, force_n: float) -> float:
+        """Static deflection (m) that carries ``force_n`` (inverse of ``force_n`` below bottoming)."""
+        if self.quadratic_stiffness_coeff == 0.0:
+            d = force_n / self.vertical_stiffness_n_per_m
+        else:
+            q1, q2 = self.linear_coeff, self.quadratic_stiffness_coeff
+            f = force_n / self.nominal_load_n
+            d = self.unloaded_radius_m * (-q1 + math.sqrt(q1 * q1 + 4.0 * q2 * f)) / (2.0 * q2)
+        if d > self.bottoming_depth_m:  # bottomed under its static load: linear beyond the depth
+            d_b = self.bottoming_depth_m
+            slope = self.vertical_stiffness_n_per_m + self.bottom_stiffness_n_per_m
+            d = d_b + (force_n - float(self.force_n(d_b))) / slope
+        return d
+
+    def stiffness_n_per_m(self, deflection_m: float) -> float:
+        """Tangent stiffness dF/d(deflection) below bottoming, N/m."""
+        if self.quadratic_stiffness_coeff == 0.0:
+            return self.vertical_stiffness_n_per_m
+        x = deflection_m / self.unloaded_radius_m
+        q1, q2 = self.linear_coeff, self.quadratic_stiffness_coeff
+        return self.nominal_load_n / self.unloaded_radius_m * (q1 + 2.0 * q2 * x)
 
 
 class MacPhersonHardpoints(_Model):
@@ -311,8 +387,8 @@ class Vehicle(_Model):
         return sprung + self.unsprung.corner_mass_kg(axle) * GRAVITY
 
     def static_tyre_deflection_m(self, axle: str) -> float:
-        """Tyre deflection under the static corner load (eq 18 load / vertical stiffness), m."""
-        return self.static_corner_load_n(axle) / self.tyre.vertical_stiffness_n_per_m
+        """Tyre deflection under the static corner load (eq 18 load, the tyre's vertical law), m."""
+        return self.tyre.deflection_m(self.static_corner_load_n(axle))
 
     def wheel_centres(self, start_x: float = 0.0) -> dict[str, np.ndarray]:
         """Design wheel-centre positions in the world at t = 0 (front axle at ``start_x``)."""

@@ -19,6 +19,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 VehicleOpt = typer.Option("baseline", "--vehicle", help="preset name or TOML file")
 SetOpt = typer.Option(None, "--set", help="override KEY=VALUE (dotted key), repeatable")
 ScaleOpt = typer.Option(None, "--scale", help="design factors NAME=F[,NAME=F]")
+TirOpt = typer.Option(None, "--tyre", help="MF-Tyre/MF-Swift property file (.tir) for the tyre's values")
 
 
 @app.callback()
@@ -48,10 +49,10 @@ def guarded(fn):
     return wrapper
 
 
-def _vehicle(vehicle: str, overrides: list[str] | None, scale: list[str] | None):
+def _vehicle(vehicle: str, overrides: list[str] | None, scale: list[str] | None, tyre_file: Path | None = None):
     from ridesim.params import load_vehicle, parse_scale
 
-    return load_vehicle(vehicle, overrides or [], parse_scale(scale))
+    return load_vehicle(vehicle, overrides or [], parse_scale(scale), tyre_file=str(tyre_file) if tyre_file else None)
 
 
 @app.command()
@@ -60,13 +61,14 @@ def model(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
+    tyre: Path | None = TirOpt,
     out: Path = typer.Option(..., "--out", help="output folder"),
 ):
     """Render and check the MJCF car; write model.xml and vehicle.json."""
     from ridesim.io.atomic import write_json_atomic, write_text_atomic
     from ridesim.model.build import build_car
 
-    car = build_car(_vehicle(vehicle, set_, scale))
+    car = build_car(_vehicle(vehicle, set_, scale, tyre))
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "model.xml", car.xml)
     report = {"vehicle": car.vehicle.model_dump(mode="json"), **car.info}
@@ -127,7 +129,8 @@ def road(
 
 
 SpeedOpt = typer.Option(30.0, "--speed", help="speed, km/h")
-TyreOpt = typer.Option("follower", "--tyre-model", help="follower (default) or contact")
+TyreOpt = typer.Option("cam", "--tyre-model",
+                       help="point, envelope, cam (default), ring or contact; follower = the default (old name)")
 DtOpt = typer.Option(0.001, "--timestep", help="integration step, s")
 RateOpt = typer.Option(1000.0, "--output-rate", help="output sample rate, Hz (>= 1000 for Wk to 63 Hz)")
 PlotsOpt = typer.Option(True, "--plots/--no-plots", help="write plots/*.png")
@@ -154,6 +157,7 @@ def run(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
+    tyre: Path | None = TirOpt,
     speed: float = SpeedOpt,
     course: str = CourseOpt,
     iso_class: str | None = ClassOpt,
@@ -180,7 +184,7 @@ def run(
     if from_summary is not None:
         job = job_from_summary(from_summary, str(out), plots)
     else:
-        job = RunJob(_vehicle(vehicle, set_, scale),
+        job = RunJob(_vehicle(vehicle, set_, scale, tyre),
                      _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx),
                      _config(speed, tyre_model, timestep, output_rate), str(out), f"{speed:g} km/h", plots)
     check_jobs([job])
@@ -243,6 +247,7 @@ def sweep(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
+    tyre: Path | None = TirOpt,
     speeds: str = typer.Option("30,40,50,60", "--speeds", help="comma-separated speeds, km/h"),
     vary: str | None = typer.Option(None, "--vary", help="NAME=F1,F2,... design-variable sweep"),
     speed: float = typer.Option(30.0, "--speed", help="speed for --vary, km/h"),
@@ -263,7 +268,7 @@ def sweep(
     """Speed sweep (the main job) or, with --vary, a design-variable sweep at one speed."""
     from ridesim.sweep import sweep as run_sweep
 
-    v = _vehicle(vehicle, set_, scale)
+    v = _vehicle(vehicle, set_, scale, tyre)
     road_spec = _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx)
     if vary:
         name, sep, values = vary.partition("=")
@@ -293,6 +298,7 @@ def linear(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
+    tyre: Path | None = TirOpt,
     speed: float = typer.Option(50.0, "--speed", help="speed, km/h"),
     iso_class: str = typer.Option("C", "--iso-class", help="ISO 8608 class A-H"),
     as_json: bool = typer.Option(False, "--json", help="print JSON"),
@@ -312,7 +318,7 @@ def linear(
     except RoadError as exc:
         raise InputError(str(exc)) from None
     SimConfig(speed_kmh=speed).validate()
-    car = build_car(_vehicle(vehicle, set_, scale))
+    car = build_car(_vehicle(vehicle, set_, scale, tyre))
     p, result = lin.report(car, cls, speed)
     modes = list(zip(result["mode_names"], result["natural_frequencies_hz"], result["damping_ratios"]))
     if out is not None:
@@ -337,6 +343,7 @@ def optimize(
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
+    tyre: Path | None = TirOpt,
     pop: int = typer.Option(100, "--pop", help="population size"),
     gens: int = typer.Option(50, "--gens", help="generations"),
     algorithm: str = typer.Option("nsga2", "--algorithm", help="nsga2, nsga3 or unsga3"),
@@ -356,6 +363,8 @@ def optimize(
     seed_road: int = typer.Option(1, "--road-seed", help="road random-phase seed"),
     bump: str | None = BumpOpt,
     bump_height: float | None = BumpHOpt,
+    tyre_model: str = TyreOpt,
+    timestep: float = DtOpt,
     out: Path = typer.Option(..., "--out", help="optimisation folder"),
 ):
     """Many-objective suspension optimisation (NSGA-II by default), locally or on Dask."""
@@ -364,9 +373,9 @@ def optimize(
     lo, hi = _floats(bounds, "--bounds")[:2] if len(_floats(bounds, "--bounds")) == 2 else (None, None)
     if lo is None:
         raise InputError(f"--bounds: expected LOWER,UPPER, got {bounds!r}")
-    spec = StudySpec(_vehicle(vehicle, set_, scale),
+    spec = StudySpec(_vehicle(vehicle, set_, scale, tyre),
                      _road_spec(course, iso_class, None, seed_road, bump, bump_height, None, None, None),
-                     _config(speed, "follower", 0.001),
+                     _config(speed, tyre_model, timestep),
                      tuple(v.strip() for v in variables.split(",") if v.strip()), lo, hi,
                      tuple(o.strip() for o in objectives.split(",") if o.strip()))
     settings = Settings(pop, gens, algorithm, seed, workers, scheduler, resume,

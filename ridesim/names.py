@@ -89,6 +89,16 @@ WHEEL_REL = "wheel_rel"  # sensor: hub position in the body frame
 HUB_POS = "hub_pos"  # sensor: hub position in the world
 TYRE_FZ = "tyre_fz"  # sensor: tyre actuator force
 TYRE_CONTACT = "tyre_contact"  # sensor: tyre contact force
+TYRE_BOTTOM = "tyre_bottom"  # actuator: bottoming of the rim through the tyre
+BELT = "belt"  # ring tyre: belt body and its vertical slide
+BELT_POINT = "belt_point"  # ring tyre: site at the belt centre
+RIM = "rim"  # ring tyre: tendon from the hub to the road point (bottoming)
+RIM_FZ = "rim_fz"  # ring tyre: sensor of the bottoming force
+
+
+def tyre_segment(corner: str, index: int) -> str:
+    """Actuator of one segment of the tyre's vertical law (segment 0 keeps the name ``{c}_tyre``)."""
+    return corner_part(corner, TYRE if index == 0 else f"{TYRE}_{index}")
 
 
 def point_acc_sensor(point: str) -> str:
@@ -99,7 +109,7 @@ def point_acc_sensor(point: str) -> str:
 def corner_names(corner: str) -> dict[str, str]:
     """Names of the parts every corner has (passed into the templates)."""
     parts = (HUB, WHEEL, WHEEL_SPIN, TYRE, TYRE_VISUAL, ROAD, ROAD_POINT, WHEEL_REL, HUB_POS, TYRE_FZ,
-             TYRE_CONTACT)
+             TYRE_CONTACT, TYRE_BOTTOM, BELT, BELT_POINT, RIM, RIM_FZ)
     return {p: corner_part(corner, p) for p in parts}
 
 

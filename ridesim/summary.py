@@ -13,6 +13,7 @@ from ridesim import comfort
 from ridesim.names import AXLE_CORNERS, CORNERS, POINTS, point_az_wk, susp_defl, tire_fz
 from ridesim.params import Vehicle
 from ridesim.sim.config import SimConfig
+from ridesim.sim.couplings import resolved
 from ridesim.sim.result import SimResult
 from ridesim.version import __version__
 from roads.courses import Road
@@ -62,7 +63,7 @@ def build_summary(result: SimResult, vehicle: Vehicle, road: Road, cfg: SimConfi
         "vehicle": vehicle.model_dump(mode="json"),
         "road": dict(road.meta),
         "road_spec": asdict(road_spec) if road_spec is not None else None,
-        "sim": {"timestep_s": cfg.timestep_s, "tire_model": cfg.tyre_model,
+        "sim": {"timestep_s": cfg.timestep_s, "tire_model": resolved(cfg.tyre_model),
                 "wall_time_s": result.wall_time_s, "build_time_s": result.build_time_s,
                 "steps": result.steps, "output_rate_hz": result.fs_hz, "config": config,
                 "placement": result.placement},

@@ -64,3 +64,41 @@ def effective_road(z: np.ndarray, dx_m: float, cam: TandemCam) -> tuple[np.ndarr
     height = 0.5 * (front + rear)
     slope = (front - rear) / cam.base_m if cam.base_m > 0 else np.gradient(w, dx_m)
     return height, slope
+
+
+def disc_envelope(z: np.ndarray, dx_m: float, radius_m: float, deflection_m: float,
+                  iterations: int = 8) -> np.ndarray:
+    """Effective height under a disc at constant penetration area ("ENVELOPE" contact).
+
+    The method of Chrono's ``ChTire`` ENVELOPE collision (after Sui & Hirshey 2001; written
+    here from its description, not its code): the overlap area A of the unloaded tyre disc
+    with the road profile is converted to the depth of a flat road that gives the same area.
+    Here the disc carries the static load at every position, so its centre height h(x) is
+    the one whose overlap area equals the static deflection's segment area, and the
+    effective height is the centre's rise, w(x) = h(x) - (R0 - delta_static). On a flat road
+    w = z; a short bump adds its own area spread over the disc's chord (about 1.2 x the bump
+    area for the study's bump, REFERENCE 5.1). Solved by Newton steps on h for all positions
+    at once (dA/dh = -(wetted chord length)).
+
+    Args:
+        z: road heights along the track at spacing ``dx_m``.
+        radius_m: unloaded radius R0; deflection_m: static deflection delta.
+    """
+    z = np.asarray(z, dtype=float)
+    half = int(np.ceil(radius_m / dx_m))
+    u = np.arange(-half, half + 1) * dx_m
+    inside = np.abs(u) < radius_m
+    u = u[inside]
+    lower = -np.sqrt(radius_m * radius_m - u * u)  # disc's lower contour relative to its centre
+    padded = np.pad(z, half, mode="edge")
+    offsets = np.flatnonzero(inside)
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)[:, offsets]  # (n, m)
+    # the flat road's overlap on the same samples (so a flat road gives w = 0 exactly)
+    target = float(np.maximum(-(radius_m - deflection_m) - lower, 0.0).sum() * dx_m)
+    h = z + radius_m - deflection_m  # start: the disc on the local height
+    for _ in range(iterations):
+        pen = np.maximum(windows - (h[:, None] + lower[None, :]), 0.0)
+        area = pen.sum(axis=1) * dx_m
+        wet = np.count_nonzero(pen > 0.0, axis=1) * dx_m
+        h = h + (area - target) / np.maximum(wet, dx_m)
+    return h - (radius_m - deflection_m)

@@ -118,7 +118,9 @@ def test_road_command_lines_exit_0_or_2(tmp_path_factory, args):
 def test_extreme_but_legal_designs_run_or_fail_cleanly(case):
     factors = {"all_soft": 0.5, "all_stiff": 2.0}.get(case)
     scale = {n: factors for n in ("front_spring", "rear_spring", "front_damper", "rear_damper")} if factors else {}
-    overrides = ["tyre.vertical_stiffness_n_per_m=20000"] if case == "soft_tyres" else []
+    # a 20 kN/m tyre cannot have the MF quadratic term of 15.4 (the law needs Cz >= 100 kN/m): linear
+    soft = ["tyre.vertical_stiffness_n_per_m=20000", "tyre.quadratic_stiffness_coeff=0"]
+    overrides = soft if case == "soft_tyres" else []
     vehicle = load_vehicle("baseline", overrides, scale)
     from roads.obstacles import obstacle
 

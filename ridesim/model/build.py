@@ -19,12 +19,14 @@ from dataclasses import dataclass, field, replace
 import mujoco
 import numpy as np
 
+from ridesim import names
 from ridesim.errors import InputError, RunFailed
 from ridesim.model.kinematics import CornerKinematics, arm_dof, corner_kinematics
-from ridesim.model.mjcf import ROAD_POINT_DEPTH_M, Preload, render
+from ridesim.model.mjcf import Preload, render
 from ridesim.model.report import static_tyre_loads, vehicle_report
 from ridesim.model.suspensions import suspension_of
-from ridesim.names import BODY_JOINTS, CORNER_AXLE, CORNERS, DRIVE, TYRE, WHEEL_REL, corner_part
+from ridesim.model.tyre_elements import tyre_actuators
+from ridesim.names import BODY_JOINTS, CORNER_AXLE, CORNERS, DRIVE, WHEEL_REL, corner_part
 from ridesim.params import GRAVITY, Vehicle
 
 
@@ -36,7 +38,7 @@ class BuiltCar:
     xml: str
     model: mujoco.MjModel
     timestep_s: float
-    tyres: str  # "tendon" (road-following couplings) or "contact"
+    tyres: str  # "tendon" or "ring" (road-following couplings) or "geom" (MuJoCo contact)
     kinematics: dict[str, CornerKinematics]
     preload: Preload
     qpos_eq: np.ndarray  # static equilibrium on a flat road
@@ -70,12 +72,14 @@ def _analytic_preload(vehicle: Vehicle, kin: dict[str, CornerKinematics] | None)
     return Preload(forces, ratios, gains)
 
 
-def flat_road_ctrl(m: mujoco.MjModel, vehicle: Vehicle, speed_mps: float = 0.0) -> np.ndarray:
+def flat_road_ctrl(m: mujoco.MjModel, vehicle: Vehicle, speed_mps: float = 0.0,
+                   tyres: str = "tendon") -> np.ndarray:
     """Controls of a road-following car standing (or driving) on a flat road at z = 0."""
     ctrl = np.zeros(m.nu)
     for corner in CORNERS:
-        ctrl[m.actuator(corner_part(corner, TYRE)).id] = ROAD_POINT_DEPTH_M + vehicle.tyre.unloaded_radius_m
-    if m.nu > 4:
+        for a in tyre_actuators(vehicle, corner, CORNER_AXLE[corner], tyres, names):
+            ctrl[m.actuator(a.name).id] = a.ctrl_flat
+    if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, DRIVE) >= 0:
         ctrl[m.actuator(DRIVE).id] = speed_mps
     return ctrl
 
@@ -199,15 +203,28 @@ def build_car(
     d_eq.qpos[:] = geo.qpos_eq
     d_eq.ctrl[:] = flat_road_ctrl(m_follow, vehicle)
     mujoco.mj_forward(m_follow, d_eq)
+    qpos_eq = geo.qpos_eq.copy()
     if tyres == "tendon":
         xml, model = xml_follow, m_follow
     else:
         xml = render(vehicle, geo.preload, tyres=tyres, contact=contact, road_contact=road_contact, **kw)
         model = compile_xml(xml)
-    car = BuiltCar(vehicle, xml, model, timestep_s, tyres, kin, geo.preload, geo.qpos_eq.copy())
+        qpos_eq = _map_qpos(m_follow, geo.qpos_eq, model)
+    car = BuiltCar(vehicle, xml, model, timestep_s, tyres, kin, geo.preload, qpos_eq)
     car.static_loads_n = static_tyre_loads(m_follow, d_eq)
     car.wheel_rel_z0 = {c: float(d_eq.sensordata[m_follow.sensor(corner_part(c, WHEEL_REL)).adr[0] + 2])
                         for c in CORNERS}
     car.info = vehicle_report(vehicle, car.kinematics, car.preload, m_follow, d_eq)
     car.build_time_s = time.perf_counter() - t0
     return car
+
+
+def _map_qpos(src: mujoco.MjModel, qpos: np.ndarray, dst: mujoco.MjModel) -> np.ndarray:
+    """A pose of one model in another that has the same joints and more (belts at 0)."""
+    out = dst.qpos0.copy()
+    for j in range(src.njnt):
+        name = src.joint(j).name
+        a, b = int(src.jnt_qposadr[j]), int(dst.joint(name).qposadr[0])
+        width = {0: 7, 1: 4, 2: 1, 3: 1}[int(src.jnt_type[j])]
+        out[b : b + width] = qpos[a : a + width]
+    return out

@@ -16,10 +16,13 @@ import numpy as np
 
 from ridesim import names
 from ridesim.model.suspensions import suspension_of
+from ridesim.model.tyre_elements import ROAD_POINT_DEPTH_M, belt_context, tyre_actuators
 from ridesim.params import GRAVITY, Vehicle
 
-ROAD_POINT_DEPTH_M = 10.0  # road points sit this far below the road: the tyre tendon stays vertical
-TYRE_KINDS = ("tendon", "contact")  # how the tyres meet the road in the rendered model
+# how the tyres meet the road in the rendered model: road-following tendons (from the hub, or
+# from a rigid-ring belt), or MuJoCo contact
+TYRE_KINDS = ("tendon", "ring", "geom")
+__all__ = ["ROAD_POINT_DEPTH_M", "TYRE_KINDS", "Preload", "render"]
 
 
 @dataclass(frozen=True)
@@ -69,7 +72,8 @@ def render(
         vehicle: validated parameters; each axle's ``suspension`` picks its template.
         preload: static spring forces and linkage ratios (ridesim.model.build computes them).
         timestep_s: integration step; the loop-closure softness is tied to it (2 dt).
-        tyres: ``tendon`` (road-following tyre tendons driven by road points) or ``contact``
+        tyres: ``tendon`` (road-following tyre tendons driven by road points), ``ring`` (the
+            same from a rigid-ring belt on each wheel carrier) or ``geom``
             (MuJoCo contact of tyre geoms ``contact`` with the road ``road_contact``: a plane
             and an optional convex obstacle mesh; see ridesim/sim/couplings/contact.py).
         rig: weld the body to the world (suspension rig for kinematics tests).
@@ -81,26 +85,33 @@ def render(
     cog = vehicle.cog_position(start_x)
     b = vehicle.body
     total_mass = b.sprung_mass_kg + vehicle.unsprung.total_mass_kg
-    k_t, c_t = vehicle.tyre.vertical_stiffness_n_per_m, vehicle.tyre.vertical_damping_n_s_per_m
     points = [
         {"name": p, "acc_sensor": names.point_acc_sensor(p),
          "pos": np.asarray(getattr(vehicle.points, p)) + [start_x, 0, 0] - cog}
         for p in names.POINTS
     ]
-    tyre_ctx = [
-        {
+    ring = tyres == "ring"
+    tyre_ctx = []
+    for c in names.CORNERS:
+        axle = names.CORNER_AXLE[c]
+        acts = tyre_actuators(vehicle, c, axle, tyres, names) if tyres != "geom" else []
+        tyre_ctx.append({
             "names": names.corner_names(c),
             "road_pos": [wc[c][0], wc[c][1], -ROAD_POINT_DEPTH_M],
-            "k": k_t,
-            "c": c_t,
+            "actuators": [{"name": a.name, "tendon": a.tendon, "k": a.element.stiffness_n_per_m, "c": a.damping}
+                          for a in acts],
+            "ring": ring,
             "force_max": 1.0e6,
-        }
-        for c in names.CORNERS
-    ]
+        })
     axles = []
     for axle, corners in names.AXLE_CORNERS.items():
         suspension = suspension_of(vehicle, axle)
         ctx = [suspension.corner_context(vehicle, axle, c, wc[c], cog, preload, contact) for c in corners]
+        for corner_ctx in ctx:
+            corner_ctx["belt"] = None
+            if ring:  # the belt's mass moves from the wheel to the belt: the unsprung mass is unchanged
+                corner_ctx["belt"] = belt_context(vehicle, axle)
+                corner_ctx["wheel_mass"] -= corner_ctx["belt"]["mass"]
         axles.append(suspension.axle_context(vehicle, axle, ctx))
     ctx = {
         "name": vehicle.name,

@@ -5,13 +5,14 @@ from __future__ import annotations
 import mujoco
 
 from ridesim.model.suspensions import suspension_of
-from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNERS, HUB, TYRE, corner_part
+from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNERS, HUB, TYRE_FZ, corner_part
 from ridesim.params import GRAVITY, Vehicle
 
 
 def static_tyre_loads(m: mujoco.MjModel, d: mujoco.MjData) -> dict[str, float]:
-    """Tyre actuator forces of a road-following car (N, per corner)."""
-    return {c: float(d.actuator_force[m.actuator(corner_part(c, TYRE)).id]) for c in CORNERS}
+    """Tyre loads of a road-following car (N, per corner): every element of the tyre's law
+    (the tyre tendon's actuator force sensor), with d after mj_forward."""
+    return {c: float(d.sensordata[m.sensor(corner_part(c, TYRE_FZ)).adr[0]]) for c in CORNERS}
 
 
 def lever_rule_loads(m: mujoco.MjModel, d: mujoco.MjData, vehicle: Vehicle) -> dict[str, float]:

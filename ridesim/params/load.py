@@ -17,6 +17,7 @@ from pydantic import ValidationError
 from ridesim.errors import InputError
 from ridesim.names import DESIGN_VARIABLES
 from ridesim.params.schema import AXLE_TYPES, Vehicle
+from ridesim.params.tir import tyre_values
 
 SCALE_RANGE = (0.05, 20.0)  # accepted range for a design-variable factor on the command line
 SUSPENSION_TAGS = tuple(AXLE_TYPES)  # the suspension types the schema knows
@@ -78,6 +79,30 @@ def _merge(base: dict[str, Any], changes: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+# --- .tir tyre property files (ridesim.params.tir) ---------------------------------------------
+def _apply_tyre_file(raw: dict[str, Any], folder: Path, source: str, tir: str | None = None) -> dict[str, Any]:
+    """The ``[tyre]`` table overlaid with a .tir file's values: ``tir`` (relative to the current
+    folder) or else the table's own ``file = "x.tir"`` (relative to ``folder``, the TOML's folder).
+    The file wins for the keys it provides; the table's other keys stay."""
+    tyre = raw.get("tyre", {})
+    if tir is None:
+        given = tyre.get("file") if isinstance(tyre, dict) else None
+        if given is None:
+            return raw
+        if not isinstance(given, str) or not given:
+            raise InputError(f"vehicle: {source}: tyre.file = {given!r} must be the path of a .tir file")
+        if not (folder / given).is_file():
+            raise InputError(f"vehicle: {source}: tyre.file = {given!r}: no such file ({(folder / given).resolve()})")
+        try:
+            return {**raw, "tyre": {**tyre, **tyre_values(folder / given)}}
+        except InputError as exc:
+            raise InputError(f"vehicle: {source}: tyre.file = {given!r}: {exc}") from None
+    if not isinstance(tyre, dict):
+        raise InputError(f"vehicle: {source}: [tyre] must be a table")
+    return {**raw, "tyre": {**tyre, **tyre_values(tir)}}
+# --- end of .tir tyre property files -----------------------------------------------------------
+
+
 def load_raw(vehicle: str, _depth: int = 0) -> dict[str, Any]:
     """Read a preset name or a TOML file path into a plain dict, resolving ``base =``.
 
@@ -94,6 +119,7 @@ def load_raw(vehicle: str, _depth: int = 0) -> dict[str, Any]:
         path = preset_path(vehicle)
     raw = _read_toml(path)
     base = raw.pop("base", None)
+    raw = _apply_tyre_file(raw, path.parent, str(path))
     if base is None:
         return raw
     if not isinstance(base, str):
@@ -190,9 +216,16 @@ def load_vehicle(
     vehicle: str = "baseline",
     overrides: list[str] | None = None,
     scale: dict[str, float] | None = None,
+    tyre_file: str | None = None,
 ) -> Vehicle:
-    """Load a preset or TOML file, apply ``--set`` overrides, then ``--scale`` factors."""
-    raw = apply_overrides(load_raw(vehicle), overrides or [])
+    """Load a preset or TOML file, apply ``--set`` overrides, then ``--scale`` factors.
+
+    ``tyre_file`` (``--tyre FILE.tir``, relative to the current folder) overlays a .tir file's
+    values on the ``[tyre]`` table before the overrides."""
+    raw = load_raw(vehicle)
+    if tyre_file is not None:
+        raw = _apply_tyre_file(raw, Path.cwd(), vehicle, tir=tyre_file)
+    raw = apply_overrides(raw, overrides or [])
     raw = apply_scale(raw, scale or {})
     return validate(raw, source=vehicle)
 

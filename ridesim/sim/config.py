@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass
 
 from ridesim.errors import InputError
-from ridesim.sim.couplings import COUPLINGS
+from ridesim.sim.couplings import DEFAULT, NAMES
 
 
 @dataclass(frozen=True)
@@ -16,7 +16,7 @@ class SimConfig:
     speed_kmh: float = 30.0
     timestep_s: float = 0.001
     output_rate_hz: float = 1000.0
-    tyre_model: str = "follower"
+    tyre_model: str = DEFAULT
     lead_s: float = 1.0  # simulated before recording starts
     pre_s: float = 1.0  # recorded before the front tyre meets the bump (at least 1.2 x MGlob)
     post_s: float = 2.0  # recorded after the rear tyre has left the bump
@@ -46,8 +46,8 @@ class SimConfig:
                 raise InputError(f"{name} = {value}: allowed range [{lo}, {hi}]")
         if self.duration_s is not None and not (0.5 <= self.duration_s <= 3600):
             raise InputError(f"duration_s = {self.duration_s}: allowed range [0.5, 3600] s")
-        if self.tyre_model not in COUPLINGS:
-            raise InputError(f"tyre_model: {self.tyre_model!r} unknown (allowed {', '.join(COUPLINGS)})")
+        if self.tyre_model not in NAMES:
+            raise InputError(f"tyre_model: {self.tyre_model!r} unknown (allowed {', '.join(NAMES)})")
         ratio = 1.0 / (self.timestep_s * self.output_rate_hz)
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise InputError(

@@ -1,5 +1,6 @@
-"""The road under each tyre: the tandem elliptical cam (roads.envelope) of a vehicle's tyre, and
-the enveloped road height and its rate at each time of a constant-speed run."""
+"""The road under each tyre: the effective profiles of the road-following couplings (point,
+disc envelope, tandem cam: roads.envelope) for a vehicle's tyre, and the effective road height
+and its rate at each time of a constant-speed run."""
 
 from __future__ import annotations
 
@@ -8,7 +9,9 @@ import numpy as np
 from ridesim.names import CORNER_AXLE, CORNERS
 from ridesim.params import Vehicle
 from roads.courses import Road
-from roads.envelope import TandemCam, contact_length_m, effective_road
+from roads.envelope import TandemCam, contact_length_m, disc_envelope, effective_road
+
+PROFILES = ("point", "envelope", "cam")
 
 
 def tandem_cam(vehicle: Vehicle, axle: str) -> TandemCam:
@@ -26,19 +29,43 @@ def envelope_reach_m(vehicle: Vehicle) -> float:
     return max(tandem_cam(vehicle, a).semi_length_m + tandem_cam(vehicle, a).base_m / 2 for a in ("front", "rear"))
 
 
-def enveloped_inputs(vehicle: Vehicle, road: Road, speed_mps: float, t: np.ndarray, s0: float) -> dict:
-    """Enveloped road height and its time derivative under each tyre at times t.
+def effective_profile(vehicle: Vehicle, axle: str, track: np.ndarray, dx_m: float, profile: str) -> np.ndarray:
+    """The effective road a tyre of one axle feels along a track: ``point`` (the road itself),
+    ``envelope`` (disc overlap area at the static load) or ``cam`` (tandem elliptical cam)."""
+    if profile == "point":
+        return np.asarray(track, dtype=float)
+    if profile == "envelope":
+        t = vehicle.tyre
+        return disc_envelope(track, dx_m, t.unloaded_radius_m, vehicle.static_tyre_deflection_m(axle))
+    if profile == "cam":
+        return effective_road(track, dx_m, tandem_cam(vehicle, axle))[0]
+    raise ValueError(f"profile {profile!r}: allowed {PROFILES}")
 
-    The enveloped profile of a track depends only on the road and the tyre, so it is
+
+def _cache_key(vehicle: Vehicle, axle: str, y: float, profile: str) -> tuple:
+    """What the effective profile depends on (so spring/damper designs share it)."""
+    t = vehicle.tyre
+    if profile == "point":
+        return ("point", y)
+    if profile == "envelope":
+        return ("envelope", y, t.unloaded_radius_m, vehicle.static_tyre_deflection_m(axle))
+    return ("tandem_cam", y, tandem_cam(vehicle, axle))
+
+
+def enveloped_inputs(vehicle: Vehicle, road: Road, speed_mps: float, t: np.ndarray, s0: float,
+                     profile: str = "cam") -> dict:
+    """Effective road height and its time derivative under each tyre at times t.
+
+    The effective profile of a track depends only on the road and the tyre, so it is
     memoised in ``road.cache`` (in memory) for every other spring/damper design on that road.
     """
     out = {}
     wc = vehicle.wheel_centres()
     for corner in CORNERS:
-        cam = tandem_cam(vehicle, CORNER_AXLE[corner])
-        key = ("tandem_cam", float(wc[corner][1]), cam)
+        axle = CORNER_AXLE[corner]
+        key = _cache_key(vehicle, axle, float(wc[corner][1]), profile)
         if key not in road.cache:
-            height, _ = effective_road(road.track(wc[corner][1]), road.dx_m, cam)
+            height = effective_profile(vehicle, axle, road.track(wc[corner][1]), road.dx_m, profile)
             road.cache[key] = (height, np.gradient(height, road.dx_m))
         height, slope = road.cache[key]
         s = s0 + wc[corner][0] + speed_mps * t

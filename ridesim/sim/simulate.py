@@ -36,7 +36,7 @@ from ridesim.names import (
 )
 from ridesim.params import GRAVITY, Vehicle
 from ridesim.sim.config import SimConfig
-from ridesim.sim.couplings import COUPLINGS
+from ridesim.sim.couplings import coupling
 from ridesim.sim.plan import plan_run
 from ridesim.sim.result import SimResult, failure
 from roads.courses import Road
@@ -112,7 +112,7 @@ def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
     t = np.arange(n) * dt
     v = cfg.speed_mps
     try:
-        prep = COUPLINGS[cfg.tyre_model].prepare(vehicle, road, cfg, t, placement, car)
+        prep = coupling(cfg.tyre_model).prepare(vehicle, road, cfg, t, placement, car)
     except RunFailed as exc:
         return failure(str(exc), fs=cfg.output_rate_hz, placement=placement)
     car, m, d = prep.car, prep.car.model, prep.data
@@ -164,7 +164,8 @@ def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
     for corner in CORNERS:
         sig[road_z(corner)] = prep.road_z[corner][sel]
     for corner in CORNERS:
-        sig[tire_fz(corner)] = prep.tyre_sign * corner_col(corner, prep.tyre_sensor, prep.tyre_component)[sel]
+        load = sum(corner_col(corner, part, prep.tyre_component)[sel] for part in prep.tyre_sensors)
+        sig[tire_fz(corner)] = prep.tyre_sign * load
     for corner in CORNERS:
         sig[susp_defl(corner)] = corner_col(corner, WHEEL_REL, 2)[sel] - car.wheel_rel_z0[corner]
     n_rec = sel.size

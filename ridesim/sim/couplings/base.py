@@ -26,7 +26,7 @@ class Prepared:
     control: np.ndarray  # (steps, controls)
     control_spec: int
     road_z: dict[str, np.ndarray]  # reported road height under each tyre, per step
-    tyre_sensor: str  # sensor part name (corner_part(corner, tyre_sensor)); load = sign * component
+    tyre_sensors: tuple[str, ...]  # sensor parts (corner_part(corner, part)); load = sign * sum of a component
     tyre_sign: float
     tyre_component: int
     offset: float  # road height subtracted so the car starts level on the road

@@ -71,7 +71,7 @@ def prepare(vehicle, road, cfg, t, plan, car=None) -> Prepared:
     }
     contact = {"type": "sphere", "size": [r0], "solref": [-1.0, -1.0], "solimp": CONTACT_SOLIMP,
                "condim": CONTACT_CONDIM}
-    car = build_car(vehicle, timestep_s=cfg.timestep_s, tyres="contact", start_x=s0,
+    car = build_car(vehicle, timestep_s=cfg.timestep_s, tyres="geom", start_x=s0,
                     contact=contact, road_contact=road_contact)
     m = car.model
     _calibrate(m, car, vehicle)
@@ -85,7 +85,7 @@ def prepare(vehicle, road, cfg, t, plan, car=None) -> Prepared:
     road_z = {c: np.interp(s0 + wc[c][0] + cfg.speed_mps * t, road.x_m, road.track(wc[c][1]))
               for c in CORNERS}
     # the contact sensor reports the force on the tyre's partner: the load is its negative
-    return Prepared(car, d, control, mujoco.mjtState.mjSTATE_CTRL, road_z, TYRE_CONTACT, -1.0, 2, 0.0)
+    return Prepared(car, d, control, mujoco.mjtState.mjSTATE_CTRL, road_z, (TYRE_CONTACT,), -1.0, 2, 0.0)
 
 
 def _calibrate(m: mujoco.MjModel, car, vehicle) -> None:

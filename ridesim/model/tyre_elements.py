@@ -1,0 +1,129 @@
+"""The tyre's vertical law as MuJoCo elements: compression-only affine actuators on the tyre
+tendon, a bottoming element, and the rigid-ring belt of the ``ring`` coupling.
+
+MuJoCo actuators are affine in the tendon length, so the MF-Tyre law F(delta) (quadratic term,
+ridesim.params.schema.Tyre) is realised as a sum of compression-only segments,
+    F = sum_i k_i max(0, delta - delta_i),
+which interpolates the law exactly at its nodes: 0, the static deflection of each axle (so
+static loads are exact) and a uniform grid up to the bottoming depth (node spacing 8 mm:
+at most 10 N from the law between nodes for the TNO tyre). A linear tyre is one segment.
+Bottoming is one more segment of ``bottom_stiffness`` from the bottoming depth on. Every
+element is native to MuJoCo, so ``mujoco.rollout`` still runs the whole run.
+
+Ring (MF-Swift's rigid ring, reduced to the vertical direction): a belt body of the belt mass
+on a vertical slide from the wheel carrier, held by the sidewall (stiffness C_bz from the
+belt's vertical mode with the rim fixed, C_bz = m_b (2 pi f_belt)^2, damping from its damping
+ratio), and a residual element from the belt to the road that, in series with the sidewall,
+gives the tyre's law: residual deflection r(F) = delta(F) - F / C_bz. Bottoming acts from the
+hub (the rim) to the road, bypassing the belt.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+NODE_SPACING_M = 0.008  # law nodes below the bottoming depth
+LAW_RANGE_M = 0.10  # nodes up to here when the tyre has no bottoming depth
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One compression-only element: force k max(0, deflection - offset)."""
+
+    offset_m: float
+    stiffness_n_per_m: float
+
+
+def _nodes(tyre, static_deflections: list[float]) -> np.ndarray:
+    top = tyre.bottoming_depth_m if math.isfinite(tyre.bottoming_depth_m) else LAW_RANGE_M
+    grid = np.linspace(0.0, top, max(2, int(math.ceil(top / NODE_SPACING_M)) + 1))
+    extra = [d for d in static_deflections if 0.0 < d < top]
+    return np.unique(np.concatenate([grid, extra]))
+
+
+def _without_bottoming(tyre):
+    return tyre.model_copy(update={"rim_radius_m": None})
+
+
+def segments(tyre, static_deflections: list[float], belt_stiffness_n_per_m: float | None = None) -> list[Segment]:
+    """Segments of the law in the tyre deflection (or, for a ring, in the residual deflection)."""
+    if tyre.quadratic_stiffness_coeff == 0.0 and belt_stiffness_n_per_m is None:
+        return [Segment(0.0, tyre.vertical_stiffness_n_per_m)]
+    law = _without_bottoming(tyre)
+    delta = _nodes(tyre, static_deflections)
+    force = law.force_n(delta)
+    x = delta if belt_stiffness_n_per_m is None else delta - force / belt_stiffness_n_per_m
+    slopes = np.diff(force) / np.diff(x)
+    out = [Segment(0.0, float(slopes[0]))]
+    out += [Segment(float(x[i]), float(slopes[i] - slopes[i - 1])) for i in range(1, slopes.size)]
+    return out
+
+
+def bottoming(tyre) -> Segment | None:
+    """The bottoming element (rim on the road through the tyre), or None."""
+    if tyre.rim_radius_m is None:
+        return None
+    return Segment(tyre.bottoming_depth_m, tyre.bottom_stiffness_n_per_m)
+
+
+def belt_stiffness_n_per_m(tyre) -> float:
+    """Sidewall stiffness between rim and belt: C_bz = m_b (2 pi f_belt)^2."""
+    return tyre.belt_mass_kg * (2.0 * math.pi * tyre.belt_frequency_hz) ** 2
+
+
+def belt_damping_n_s_per_m(tyre) -> float:
+    """Sidewall damping from the belt mode's damping ratio: 2 zeta sqrt(C_bz m_b)."""
+    return 2.0 * tyre.belt_damping_ratio * math.sqrt(belt_stiffness_n_per_m(tyre) * tyre.belt_mass_kg)
+
+
+ROAD_POINT_DEPTH_M = 10.0  # road points sit this far below the road: the tyre tendon stays vertical
+GRAVITY_M_S2 = 9.81
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """A tyre actuator: its element, its control at a flat road (height 0) and whether the
+    road-velocity damping term is added to its control (the first segment only)."""
+
+    name: str
+    tendon: str  # the tyre tendon, or the rim tendon (ring bottoming)
+    element: Segment
+    ctrl_flat: float
+    damping: float
+
+
+def tyre_actuators(vehicle, corner: str, axle: str, tyres: str, names) -> list[Actuator]:
+    """Every actuator of one corner's road-following tyre (``tyres`` = ``tendon`` or ``ring``)."""
+    tyre = vehicle.tyre
+    statics = [vehicle.static_tyre_deflection_m(a) for a in ("front", "rear")]
+    ring = tyres == "ring"
+    c_bz = belt_stiffness_n_per_m(tyre) if ring else None
+    # the ring's residual element acts from the belt, whose centre sits at the hub at static
+    # equilibrium: its reference is shifted by the sidewall's static compression
+    shift = vehicle.static_corner_load_n(axle) / c_bz if ring else 0.0
+    base = ROAD_POINT_DEPTH_M + tyre.unloaded_radius_m
+    out = []
+    for i, seg in enumerate(segments(tyre, statics, c_bz)):
+        name = names.tyre_segment(corner, i)
+        out.append(Actuator(name, names.corner_part(corner, names.TYRE), seg, base - shift - seg.offset_m,
+                            tyre.vertical_damping_n_s_per_m if i == 0 else 0.0))
+    bottom = bottoming(tyre)
+    if bottom is not None:
+        tendon = names.corner_part(corner, names.RIM if ring else names.TYRE)
+        out.append(Actuator(names.corner_part(corner, names.TYRE_BOTTOM), tendon, bottom, base - bottom.offset_m, 0.0))
+    return out
+
+
+def belt_context(vehicle, axle: str) -> dict:
+    """The belt body of a ring tyre: mass, sidewall stiffness, damping and the spring reference
+    that carries the static load minus the belt's weight at the design position."""
+    tyre = vehicle.tyre
+    c_bz = belt_stiffness_n_per_m(tyre)
+    load = vehicle.static_corner_load_n(axle) - tyre.belt_mass_kg * GRAVITY_M_S2
+    r = tyre.unloaded_radius_m
+    inertia = tyre.belt_mass_kg * r * r / 2.0
+    return {"mass": tyre.belt_mass_kg, "stiffness": c_bz, "damping": belt_damping_n_s_per_m(tyre),
+            "springref": -load / c_bz, "inertia": [inertia, inertia, inertia]}

@@ -1,0 +1,14 @@
+"""Tyre coupling "cam": the tandem elliptical cam (Zegelaar 1998, Schmeitz 2004; MF-Swift's
+enveloping model) with the tyre's cam parameters (roads.envelope.effective_road)."""
+
+from __future__ import annotations
+
+from ridesim.sim.couplings import road_following
+
+NAME = "cam"
+DESCRIPTION = "tandem elliptical cam effective road (MF-Swift style enveloping)"
+
+
+def prepare(vehicle, road, cfg, t, plan, car=None):
+    """The road-following car on the tandem-cam effective road."""
+    return road_following.prepare(vehicle, road, cfg, t, plan, car, profile="cam")

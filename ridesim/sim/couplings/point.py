@@ -1,0 +1,14 @@
+"""Tyre coupling "point": the road height under the wheel centre (a single-point follower, as
+Chrono's SINGLE_POINT collision and the Adams PAC2002 default)."""
+
+from __future__ import annotations
+
+from ridesim.sim.couplings import road_following
+
+NAME = "point"
+DESCRIPTION = "the road height under the wheel centre (single-point contact)"
+
+
+def prepare(vehicle, road, cfg, t, plan, car=None):
+    """The road-following car on the road height under each wheel centre."""
+    return road_following.prepare(vehicle, road, cfg, t, plan, car, profile="point")

@@ -421,19 +421,19 @@ def _contact_length_at(ring: RingTyre, deflection: float) -> float:
 
 
 def _fit_inter_radial(ring: RingTyre, deflection: float, target_len: float) -> RingTyre:
-    """Bisection (log scale) on k_ir for the contact length at the nominal deflection."""
-    lo, hi = ring.k_ir / 100.0, ring.k_ir * 100.0
-    for _ in range(40):
-        mid = math.sqrt(lo * hi)
-        if _contact_length_at(replace(ring, k_ir=mid), deflection) > target_len:
-            lo = mid  # longer than wanted: stiffer inter-radial springs shorten it
-        else:
-            hi = mid
-        if hi / lo < 1.002:
-            break
-    # the length moves in steps of two pitches: keep the side of the step nearer the target
-    sides = [replace(ring, k_ir=k) for k in (lo, hi)]
-    return min(sides, key=lambda r: abs(_contact_length_at(r, deflection) - target_len))
+    """k_ir for the contact length at the nominal deflection.
+
+    The length moves in steps of two node pitches as k_ir grows (stiffer inter-radial springs
+    shorten it), so k_ir is scanned on a log grid and put in the (log) middle of the plateau
+    whose length is nearest the target: the later refits of the radial law then keep it there.
+    """
+    grid = ring.k_ir * np.geomspace(0.1, 10.0, 61)
+    lengths = np.array([_contact_length_at(replace(ring, k_ir=k), deflection) for k in grid])
+    best = np.abs(lengths - target_len).min()
+    on = np.flatnonzero(np.abs(np.abs(lengths - target_len) - best) < 1e-9)
+    runs = np.split(on, np.flatnonzero(np.diff(on) > 1) + 1)
+    run = max(runs, key=len)
+    return replace(ring, k_ir=float(math.sqrt(grid[run[0]] * grid[run[-1]])))
 
 
 def _fit_bottoming(ring: RingTyre, tyre) -> RingTyre:

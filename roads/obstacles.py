@@ -37,8 +37,8 @@ class Obstacle:
             raise RoadError(f"bump shape: {self.shape!r} unknown (allowed {', '.join(SHAPES)})")
         if not (0 < self.height_m <= MAX_HEIGHT_M):
             raise RoadError(f"bump height_m = {self.height_m}: allowed range (0, {MAX_HEIGHT_M}] m")
-        if not (0.005 <= self.base_m <= 5.0):
-            raise RoadError(f"bump base_m = {self.base_m}: allowed range [0.005, 5] m")
+        if not (0.005 <= self.base_m <= 20.0):
+            raise RoadError(f"bump base_m = {self.base_m}: allowed range [0.005, 20] m")
         if self.shape == "trapezoid" and not (0 <= self.top_m < self.base_m):
             raise RoadError(f"bump top_m = {self.top_m}: allowed range [0, base_m) for a trapezoid")
         if self.start_m < 0:

@@ -1,0 +1,144 @@
+"""The tyre-road couplings (tyre issue): every model stands on its static loads, agrees with the
+others on a long smooth wave, bottoms on the rim, and bad tyre input is refused."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+import ridesim
+from ridesim.errors import InputError
+from ridesim.model.tyre_elements import segments
+from ridesim.names import CORNERS, HUB, POINTS, corner_part
+from ridesim.sim.couplings import ALIASES, COUPLINGS, DEFAULT
+
+ROAD_FOLLOWING = [name for name in COUPLINGS if name != "contact"]
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return ridesim.load_vehicle("baseline")
+
+
+@pytest.mark.parametrize("model", ROAD_FOLLOWING)
+def test_flat_road_static_loads(vehicle, model):
+    road = ridesim.build_road("flat", length_m=100.0)
+    res = ridesim.simulate(vehicle, road, 50.0, tyre_model=model, duration_s=2.0)
+    assert res.ok, res.error
+    for c in CORNERS:
+        np.testing.assert_allclose(res.signals[f"{c}_tire_fz_n"], res.static_loads_n[c], rtol=0.002)
+
+
+def test_law_segments_interpolate_the_law_and_keep_the_static_load(vehicle):
+    t = vehicle.tyre
+    statics = [vehicle.static_tyre_deflection_m(a) for a in ("front", "rear")]
+    segs = segments(t, statics)
+    d = np.linspace(0.0, t.bottoming_depth_m, 500)
+    pieces = sum(s.stiffness_n_per_m * np.maximum(d - s.offset_m, 0.0) for s in segs)
+    law = t.model_copy(update={"rim_radius_m": None}).force_n(d)
+    assert np.max(np.abs(pieces - law)) < 15.0  # N, between the 8 mm nodes
+    for axle, delta in zip(("front", "rear"), statics):
+        exact = sum(s.stiffness_n_per_m * max(delta - s.offset_m, 0.0) for s in segs)
+        assert exact == pytest.approx(vehicle.static_corner_load_n(axle), rel=1e-9)
+    linear = t.model_copy(update={"quadratic_stiffness_coeff": 0.0})
+    one = [(s.offset_m, s.stiffness_n_per_m) for s in segments(linear, statics)]
+    assert one == [(0.0, t.vertical_stiffness_n_per_m)]
+
+
+def test_long_smooth_wave_same_response_in_every_road_following_model(vehicle):
+    """A 10 m, 20 mm wave is far longer than the contact patch: every model must feel the road
+    itself, so the point accelerations agree within 3 %."""
+    road = ridesim.build_road("bump", iso_class="none", bump_shape="half_sine", bump_base_m=10.0,
+                              bump_height_m=0.02)
+    rms = {}
+    for model in ROAD_FOLLOWING:
+        res = ridesim.simulate(vehicle, road, 40.0, tyre_model=model)
+        assert res.ok, res.error
+        rms[model] = {p: float(np.sqrt(np.mean(res.signals[f"{p}_az"] ** 2))) for p in POINTS}
+    for model, values in rms.items():
+        print(model, {p: round(v, 4) for p, v in values.items()})
+        for p in POINTS:
+            assert values[p] == pytest.approx(rms["point"][p], rel=0.03), (model, p)
+
+
+@pytest.mark.parametrize("model", ROAD_FOLLOWING)
+def test_bottoming_on_a_100mm_cleat(vehicle, model):
+    road = ridesim.build_road("bump", iso_class="none", bump_shape="cleat", bump_height_m=0.10, bump_base_m=0.1)
+    res = ridesim.simulate(vehicle, road, 30.0, tyre_model=model, max_airborne_s=5.0)
+    if not res.ok:  # a clean failure with its reason is allowed
+        assert res.error and not res.signals
+        return
+    m = res.car.model
+    d = mujoco.MjData(m)
+    r0 = vehicle.tyre.unloaded_radius_m
+    worst = 0.0
+    for time_s, q in zip(res.poses["time_s"], res.poses["qpos"]):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        for c in CORNERS:
+            hub = d.site_xpos[m.site(corner_part(c, HUB)).id][2]
+            road_z = np.interp(time_s, res.signals["time_s"], res.signals[f"{c}_road_z_m"])
+            worst = max(worst, r0 - (hub - road_z + res.placement["road_offset_m"]))
+    depth = vehicle.tyre.bottoming_depth_m
+    print(f"{model}: largest tyre deflection {1000 * worst:.1f} mm, bottoming at {1000 * depth:.0f} mm")
+    assert worst <= vehicle.tyre.bottoming_depth_m + 0.005
+
+
+def test_follower_is_an_alias_of_the_default(vehicle):
+    assert ALIASES["follower"] == DEFAULT
+    road = ridesim.build_road("bump")
+    a = ridesim.simulate(vehicle, road, 30.0, tyre_model="follower")
+    b = ridesim.simulate(vehicle, road, 30.0, tyre_model=DEFAULT)
+    np.testing.assert_array_equal(a.signals["rear_seat_rail_az_wk"], b.signals["rear_seat_rail_az_wk"])
+    summary = ridesim.summarise(a, vehicle, road, 30.0, tyre_model="follower")
+    assert summary["sim"]["tire_model"] == DEFAULT
+
+
+def test_ring_belt_mode_where_such_tyres_have_it(vehicle):
+    from ridesim.model.tyre_elements import belt_stiffness_n_per_m
+
+    t = vehicle.tyre
+    c_bz = belt_stiffness_n_per_m(t)
+    free = np.sqrt(c_bz / t.belt_mass_kg) / (2 * np.pi)
+    c_res = 1.0 / (1.0 / t.stiffness_n_per_m(vehicle.static_tyre_deflection_m("front")) - 1.0 / c_bz)
+    on_road = np.sqrt((c_bz + c_res) / t.belt_mass_kg) / (2 * np.pi)
+    print(f"belt mode: {free:.1f} Hz on a fixed rim, {on_road:.1f} Hz on the road")
+    assert free == pytest.approx(t.belt_frequency_hz, rel=1e-9)
+    assert 60.0 < on_road < 100.0
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "ridesim", *args], capture_output=True, text=True)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--tyre-model", "magic"], "allowed point, envelope, cam, ring, contact, follower"),
+    (["--set", "tyre.cam_exponent=0.5"], "tyre.cam_exponent"),
+    (["--set", "tyre.tandem_base_ratio=3"], "tyre.tandem_base_ratio"),
+    (["--set", "tyre.belt_frequency_hz=5"], "tyre.belt_frequency_hz"),
+    (["--set", "tyre.belt_mass_kg=0"], "tyre.belt_mass_kg"),
+    (["--set", "tyre.bottom_stiffness_n_per_m=-1"], "tyre.bottom_stiffness_n_per_m"),
+    (["--set", "tyre.rim_radius_m=0.31"], "rim_radius_m"),
+    (["--set", "tyre.quadratic_stiffness_coeff=80"], "quadratic_stiffness_coeff"),
+])
+def test_bad_tyre_input_exit_2(tmp_path, args, words):
+    r = cli("run", *args, "--no-plots", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2, r.stderr[-500:]
+    assert words in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_car_built_for_another_coupling_is_refused(vehicle):
+    from ridesim.sim.config import SimConfig
+    from ridesim.sim.simulate import simulate
+
+    car = ridesim.build_car(vehicle)  # road-following tyres from the hub
+    road = ridesim.build_road("bump")
+    for model in ("ring", "contact"):
+        with pytest.raises(InputError, match="car"):
+            simulate(vehicle, road, SimConfig(tyre_model=model), car=car)
+    assert simulate(vehicle, road, SimConfig(tyre_model="point"), car=car).ok

@@ -405,6 +405,30 @@ def replay(
             typer.echo(f"wrote {target}")
 
 
+@app.command("tyre-rig")
+@guarded
+def tyre_rig(
+    vehicle: str = VehicleOpt,
+    set_: list[str] | None = SetOpt,
+    tyre: Path | None = TirOpt,
+    out: Path = typer.Option(..., "--out", help="output folder"),
+):
+    """Virtual tyre test rig at each axle's static load, and every road-following model beside it."""
+    from ridesim.plots.tyre_rig import model_comparison_plot, rig_plots
+    from ridesim.tyre_study import tyre_study
+
+    v = _vehicle(vehicle, set_, None, tyre)
+    with _progress_bar("rig positions") as progress:
+        result = tyre_study(v, out, progress=progress, plot=rig_plots, comparison_plot=model_comparison_plot)
+    for axle, obstacles in result["comparison"].items():
+        typer.echo(f"{axle} static load {result['static_load_n'][axle]:.0f} N: peak / area / width above 5 mm")
+        for name in ("cleat_60mm", "cleat_20mm"):
+            cells = [f"{m}: {1e3 * r['peak_effective_height_m']:.1f} mm / {1e6 * r['area_m2']:.0f} mm2 / "
+                     f"{1e3 * r['width_above_5mm_m']:.0f} mm" for m, r in obstacles[name].items()]
+            typer.echo(f"  {name}: " + "; ".join(cells))
+    typer.echo(f"wrote {out / 'comparison.json'}, {out / 'comparison.csv'} and the rig folders front/, rear/")
+
+
 def main() -> None:
     """Console entry point: run the command line, exit 130 on Ctrl-C."""
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")

@@ -26,7 +26,9 @@ Model (every choice)
     radial + inter-radial ring gives a flat-road force between ~deflection^1 (stiff
     inter-radial springs) and deflection^1.5 (none), which two constants cannot make
     follow the MF-Tyre law F = Fz0 (q1 x + q2 x^2) over the whole range; so the radial
-    law is nonlinear (it softens a little with the deflection), the inter-radial
+    law is nonlinear (a base stiffness scaled by a tabulated factor of the node's own
+    deflection; it softens: for the TNO-like 205/60 R15 tyre the secant stiffness falls
+    to ~0.46 of its initial value at 20 mm and ~0.36 at 50 mm), the inter-radial
     stiffness ``k_ir`` a constant;
   - inter-radial springs between neighbours, ``k_ir`` (N/m per pair): they spread a
     local deflection over the neighbours and set the contact length;
@@ -56,7 +58,11 @@ Model (every choice)
 * Hub forces: the multiplier ``lambda_i`` of an active node is its contact reaction,
   along its ray towards the hub; ``Fz = sum lambda_i cos theta_i`` (up positive),
   ``Fx = -sum lambda_i sin theta_i`` (forward positive, so a climbed obstacle gives
-  Fx < 0).
+  Fx < 0). This is the projected contact reaction, as the radial-spring tyre defines it;
+  because the nodes are tied to their rays it is not exactly the derivative of the
+  stored energy with respect to the axle height (sum lambda_i / cos theta_i: larger by
+  0.6 %, 1.7 %, 6 % at 10, 20, 50 mm flat-road deflection). The calibration uses the
+  same Fz, so the law is matched as defined.
 * Contact length: the horizontal extent of the nodes in contact (lambda_i > 0) plus
   one node pitch (each node stands for the arc of one pitch around it).
 
@@ -67,9 +73,11 @@ On a flat road at hub height R0 - delta:
    ``f_j <- f_j F_MF(u_j) / F_ring(u_j)`` (the ring's force at a deflection delta depends
    on the radial law at u <= delta, so the correction converges in ~10 passes), the
    target being ``tyre.force_n`` without bottoming;
-2. ``k_ir`` is set by bisection (log scale) so the contact length at the nominal load
-   equals ``roads.envelope.contact_length_m(R0, delta_nominal, contact_half_length_coeff)``;
-   steps 1-2 are repeated until both hold;
+2. ``k_ir`` is set so the contact length at the nominal load equals
+   ``roads.envelope.contact_length_m(R0, delta_nominal, contact_half_length_coeff)``: the
+   length moves in steps of two node pitches as k_ir grows, so k_ir is scanned (log grid)
+   and put in the middle of the step nearest the target (quantisation: +-1 pitch, ~4 %
+   at N = 360); steps 1-2 are repeated four times, then step 1 once more;
 3. the bottoming coefficient ``c`` is corrected until the ring's force beyond d_b
    exceeds its bottoming-free force by ``bottom_stiffness (delta - d_b)``.
 The ring's own flat-road law (force against deflection, tabulated) is kept with the
@@ -99,6 +107,7 @@ import numpy as np
 from scipy.linalg import solveh_banded
 from scipy.optimize import minimize
 
+from ridesim.errors import InputError
 from roads.envelope import contact_length_m
 from roads.obstacles import obstacle
 
@@ -118,9 +127,9 @@ class Road:
         x = np.asarray(x, dtype=float)
         z = np.asarray(z, dtype=float)
         if x.ndim != 1 or x.shape != z.shape or x.size < 2:
-            raise ValueError("road: x and z must be 1-D arrays of the same length (>= 2)")
+            raise InputError("road: x and z must be 1-D arrays of the same length (>= 2)")
         if np.any(np.diff(x) <= 0):
-            raise ValueError("road: x must increase strictly")
+            raise InputError("road: x must increase strictly")
         self.x, self.z = x, z
 
     @classmethod
@@ -149,7 +158,7 @@ class Road:
 # ----------------------------------------------------------------------------- ring
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class RingTyre:
     """A calibrated radial / inter-radial spring ring (per-node values, SI units)."""
 
@@ -277,8 +286,8 @@ class RingTyre:
             active = state[2] & (lower > 0) | (state[0] < lower)
         cpen = 2.0 * self.k_ir + float(self._slopes().max())
         for _ in range(60):
-            if not active.any():
-                active = lower > u
+            if not active.any():  # all free: the free minimum is u = 0, so start the contact from there
+                u, active = np.zeros(n), lower > 0
             u[active] = lower[active]
             _, grad, diag = self.energy_grad_hess(u)
             free = ~active
@@ -726,7 +735,7 @@ def _physical_checks(ring: RingTyre, load_n: float, spacing_m: float = 0.01) -> 
 
 def run_rig(tyre, out: Path | None = None, progress: Callable[[int, int], None] | None = None,
             load_n: float | None = None, obstacles: dict[str, dict] | None = None,
-            n_nodes: int = DEFAULT_NODES, spacing_m: float = 0.003, plots: bool = True) -> dict:
+            n_nodes: int = DEFAULT_NODES, spacing_m: float = 0.003, plot: Callable | None = None) -> dict:
     """Roll the calibrated ring tyre over the rig's obstacles at constant height and load.
 
     Args:
@@ -736,7 +745,9 @@ def run_rig(tyre, out: Path | None = None, progress: Callable[[int, int], None] 
         load_n: the static load (default the tyre's nominal load).
         obstacles: name -> spec (default :func:`rig_obstacles`).
         n_nodes, spacing_m: ring nodes and hub-position spacing.
-        plots: whether to draw the plots when ``out`` is given.
+        plot: draws the plots when ``out`` is given: ``plot(curves, families, flat, folder)``
+            returns the files written (ridesim.plots.tyre_rig.rig_plots; injected by the caller,
+            so this module stays in the model layer).
 
     Returns the dict written to ``rig.json``: tyre, load, calibration and its checks, and the
     metrics per obstacle and mode.
@@ -780,9 +791,7 @@ def run_rig(tyre, out: Path | None = None, progress: Callable[[int, int], None] 
         out = Path(out)
         for name, curve in curves.items():
             write_text_atomic(out / f"{name}.csv", _csv(curve))
-        if plots:
-            from ridesim.plots.tyre_rig import rig_plots
-
+        if plot is not None:
             d = ring.flat_deflection_m
             flat = {"deflection_m": d, "ring_force_n": ring.flat_force_n,
                     "law_force_n": np.asarray(tyre.force_n(d), dtype=float), "load_n": load_n,
@@ -790,7 +799,7 @@ def run_rig(tyre, out: Path | None = None, progress: Callable[[int, int], None] 
             families = {}
             for name, spec in obstacles.items():
                 families.setdefault(spec["family"], []).append(name)
-            result["plots"] = [p.name for p in rig_plots(curves, families, flat, out / "plots")]
+            result["plots"] = [p.name for p in plot(curves, families, flat, out / "plots")]
         result["run_time_s"] = time.perf_counter() - t0
         write_json_atomic(out / "rig.json", result)
     return result

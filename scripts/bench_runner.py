@@ -16,6 +16,7 @@ import numpy as np
 from mujoco import rollout
 
 from ridesim.params import load_vehicle
+from ridesim.sim.couplings import COUPLINGS, DEFAULT
 from ridesim.sim.simulate import SimConfig, simulate
 from roads import make_course
 
@@ -70,14 +71,19 @@ def main():
     road = make_course("bump")
     smooth = make_course("bump", iso_class="none")
     runs = {}
-    for name, rd, tyre in (("follower", road, "follower"), ("contact", smooth, "contact")):
+    # the first version's tyre: linear, no bottoming (the reference for the cost of the law)
+    linear = vehicle.model_copy(update={"tyre": vehicle.tyre.model_copy(
+        update={"quadratic_stiffness_coeff": 0.0, "rim_radius_m": None})})
+    cases = [(name, smooth if name == "contact" else road, name, vehicle) for name in COUPLINGS]
+    cases.append(("linear tyre, cam (the first version's follower)", road, "cam", linear))
+    for name, rd, tyre, v in cases:
         best = None
         for _ in range(3):
-            res = simulate(vehicle, rd, SimConfig(speed_kmh=30, tyre_model=tyre, max_airborne_s=5))
+            res = simulate(v, rd, SimConfig(speed_kmh=30, tyre_model=tyre, max_airborne_s=5))
             best = res if best is None or res.wall_time_s < best.wall_time_s else best
         runs[name] = best
     seven = us_per_step_rollout(seven_dof_model())
-    fol, con = runs["follower"], runs["contact"]
+    fol, con = runs[DEFAULT], runs["contact"]
     us_f = 1e6 * fol.wall_time_s / fol.steps
     us_c = 1e6 * con.wall_time_s / con.steps
     with tempfile.TemporaryDirectory() as tmp:
@@ -86,13 +92,17 @@ def main():
                        capture_output=True)
         process = time.perf_counter() - t0
     print(f"30 km/h bump run, baseline car, {fol.steps} steps of 1 ms (mujoco {mujoco.__version__})")
-    print(f"  simulation (follower tyre)     : {fol.wall_time_s:.3f} s   target <= 0.1 s")
+    print(f"  simulation (default {DEFAULT} tyre)  : {fol.wall_time_s:.3f} s   target <= 0.1 s")
     print(f"  model build (render+compile+equilibrium): {fol.build_time_s:.3f} s")
     print(f"  whole `ridesim run --no-plots` : {process:.2f} s   target <= 3 s")
-    print(f"  us/step follower tyre          : {us_f:.1f}")
-    print(f"  us/step contact tyre           : {us_c:.1f}")
+    base = runs["linear tyre, cam (the first version's follower)"]
+    us_base = 1e6 * base.wall_time_s / base.steps
+    for name, res in runs.items():
+        us = 1e6 * res.wall_time_s / res.steps
+        print(f"  us/step {name:24s}: {us:5.1f}   x{us / us_base:.2f} of the linear-tyre follower")
+    print("  targets: road-following models <= 1.3 x, ring <= 1.6 x")
     print(f"  us/step 7-DOF-equivalent MuJoCo: {seven:.1f}")
-    print(f"  ratio follower / 7-DOF         : {us_f / seven:.2f}   target <= 5")
+    print(f"  ratio {DEFAULT} / 7-DOF              : {us_f / seven:.2f}   target <= 5")
     print(f"  ratio contact / 7-DOF          : {us_c / seven:.2f}")
 
 

@@ -16,11 +16,11 @@ PACKAGES = ("ridesim", "roads", "vehicle_mjcf")
 LAYERS = [
     ("ridesim.version", "ridesim.errors", "ridesim.names", "ridesim.comfort"),
     ("ridesim.params", "ridesim.io"),
-    ("ridesim.model",),
+    ("ridesim.model", "ridesim.tyre_rig"),  # the car, and the virtual tyre (numpy only)
     ("ridesim.sim",),
     ("ridesim.summary", "ridesim.linear"),  # analysis of results and of the built car
     ("ridesim.plots",),  # draws results; reads names, comfort, io and the linear model only
-    ("ridesim.runs", "ridesim.sweep", "ridesim.optimize"),
+    ("ridesim.runs", "ridesim.sweep", "ridesim.optimize", "ridesim.tyre_study"),
     ("ridesim.replay",),
     ("ridesim.cli", "ridesim.__main__", "ridesim"),  # ridesim = the package's API
 ]

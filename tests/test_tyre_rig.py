@@ -163,8 +163,10 @@ def test_rig_files_metrics_and_table(tno_ring, tmp_path, capsys):
     names = ("cleat_60mm", "cleat_20mm", "step_10mm")
     obstacles = {n: s for n, s in tr.rig_obstacles().items() if n in names}
     calls = []
+    from ridesim.plots.tyre_rig import rig_plots
+
     result = tr.run_rig(tyre, out=tmp_path, progress=lambda done, total: calls.append((done, total)),
-                        obstacles=obstacles)
+                        obstacles=obstacles, plot=rig_plots)
     assert calls[-1][0] == calls[-1][1] and [c[0] for c in calls] == sorted(c[0] for c in calls)
     assert all(result["checks"].values()), result["checks"]
     saved = json.loads((tmp_path / "rig.json").read_text())

@@ -68,3 +68,21 @@ def rig_plots(curves: dict[str, dict], families: dict[str, list[str]], flat: dic
                for family, names in families.items()]
     written.append(flat_law_plot(flat, folder / "flat_law.png"))
     return written
+
+
+def model_comparison_plot(panels: list[dict], path: Path) -> Path:
+    """Effective heights of the road-following models beside the rig's, one panel per obstacle
+    and axle: each panel ``{"title", "x_m", "road_m", "curves": {model: w_m}}``."""
+    rows = (len(panels) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(13, 4.4 * rows), squeeze=False)
+    for ax, panel in zip(axes.flat, panels):
+        ax.fill_between(1e3 * panel["x_m"], 1e3 * panel["road_m"], color="0.85", label="road")
+        for i, (model, w) in enumerate(panel["curves"].items()):
+            style = {"color": "k", "lw": 2.2} if model == "rig" else {"color": f"C{i}", "lw": 1.2}
+            ax.plot(1e3 * panel["x_m"], 1e3 * np.asarray(w), label=model, **style)
+        ax.set(xlabel="position of the wheel centre (mm, obstacle from 0)", ylabel="effective height (mm)",
+               title=panel["title"], xlim=(-600, 700))
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    save(fig, path)
+    return path

@@ -8,9 +8,9 @@ as an alias of the default.
 
 from __future__ import annotations
 
-from ridesim.sim.couplings import cam, contact, envelope, point, ring
+from ridesim.sim.couplings import cam, contact, envelope, point, rig, ring
 
-COUPLINGS = {m.NAME: m for m in (point, envelope, cam, ring, contact)}
+COUPLINGS = {m.NAME: m for m in (point, envelope, cam, ring, rig, contact)}
 DEFAULT = "cam"
 ALIASES = {"follower": DEFAULT}
 NAMES = (*COUPLINGS, *ALIASES)

@@ -116,7 +116,7 @@ def cli(*args):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--tyre-model", "magic"], "allowed point, envelope, cam, ring, contact, follower"),
+    (["--tyre-model", "magic"], "allowed point, envelope, cam, ring, rig, contact, follower"),
     (["--set", "tyre.cam_exponent=0.5"], "tyre.cam_exponent"),
     (["--set", "tyre.tandem_base_ratio=3"], "tyre.tandem_base_ratio"),
     (["--set", "tyre.belt_frequency_hz=5"], "tyre.belt_frequency_hz"),
@@ -142,3 +142,20 @@ def test_a_car_built_for_another_coupling_is_refused(vehicle):
         with pytest.raises(InputError, match="car"):
             simulate(vehicle, road, SimConfig(tyre_model=model), car=car)
     assert simulate(vehicle, road, SimConfig(tyre_model="point"), car=car).ok
+
+
+def test_tyre_rig_command_compares_every_model(tmp_path):
+    import json
+
+    r = cli("tyre-rig", "--out", str(tmp_path / "rig"))
+    assert r.returncode == 0, r.stderr[-1500:]
+    result = json.loads((tmp_path / "rig" / "comparison.json").read_text())
+    for axle in ("front", "rear"):
+        assert all(result["rig_checks"][axle].values()), result["rig_checks"][axle]
+        bump = result["comparison"][axle]["cleat_60mm"]
+        assert set(bump) == {"point", "envelope", "cam", "rig"}
+        # the point follower keeps the bump's own area; the rig swallows part of its height
+        assert bump["point"]["area_m2"] == pytest.approx(0.0375 * 0.1, rel=0.02)
+        assert bump["rig"]["peak_effective_height_m"] < 0.06
+    assert (tmp_path / "rig" / "plots" / "models_vs_rig.png").stat().st_size > 20_000
+    assert (tmp_path / "rig" / "front" / "cleat_60mm.csv").exists()

@@ -169,7 +169,7 @@ def test_extra_design_variables_act_on_the_car():
     assert soft.ok and stiff.ok, (soft.error, stiff.error)
     assert stiff.objectives["f9"] != soft.objectives["f9"]  # tyre stiffness changes the tyre loads
     v = spec.vehicle_for([1.0, 1.5, 2.0])
-    assert v.tyre.vertical_stiffness_n_per_m == pytest.approx(3.0e5)
+    assert v.tyre.vertical_stiffness_n_per_m == pytest.approx(1.5 * spec.vehicle.tyre.vertical_stiffness_n_per_m)
     assert v.rear.twist_beam_torsion_n_m_per_rad == pytest.approx(4000.0)
 
 

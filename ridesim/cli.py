@@ -130,7 +130,7 @@ def road(
 
 SpeedOpt = typer.Option(30.0, "--speed", help="speed, km/h")
 TyreOpt = typer.Option("cam", "--tyre-model",
-                       help="point, envelope, cam (default), ring or contact; follower = the default (old name)")
+                       help="point, envelope, cam (default), ring, rig or contact; follower = the default (old name)")
 DtOpt = typer.Option(0.001, "--timestep", help="integration step, s")
 RateOpt = typer.Option(1000.0, "--output-rate", help="output sample rate, Hz (>= 1000 for Wk to 63 Hz)")
 PlotsOpt = typer.Option(True, "--plots/--no-plots", help="write plots/*.png")

@@ -92,7 +92,8 @@ class LinearCar:
             k_spring=k_spring,
             k_geom=np.array([k.wheel_rate_n_per_m for k in kin]) - k_spring,
             cs=np.array([k.wheel_damping_n_s_per_m for k in kin]),
-            kt=np.full(4, v.tyre.vertical_stiffness_n_per_m),
+            # the tyre's tangent stiffness at its static deflection (the MF law is progressive)
+            kt=np.array([v.tyre.stiffness_n_per_m(v.static_tyre_deflection_m(axle_of[c])) for c in CORNERS]),
             ct=np.full(4, v.tyre.vertical_damping_n_s_per_m),
             k_arb=(arb["front"], arb["rear"]),
             x=xs, y=ys,

@@ -33,9 +33,17 @@ def versions() -> dict[str, str]:
             "scipy": scipy.__version__, "python": platform.python_version()}
 
 
+def vehicle_record(vehicle: Vehicle) -> dict:
+    """The vehicle as keys and records see it: a tyre file by its content hash, not its path
+    (a folder moved or copied elsewhere still matches)."""
+    data = vehicle.model_dump(mode="json")
+    data["tyre"].pop("file", None)
+    return data
+
+
 def config_key(vehicle: Vehicle, road_spec: RoadSpec, cfg: SimConfig) -> str:
     """Hash of everything that changes a run's result (used to reuse finished runs)."""
-    blob = json.dumps({"vehicle": vehicle.model_dump(mode="json"), "road": asdict(road_spec),
+    blob = json.dumps({"vehicle": vehicle_record(vehicle), "road": asdict(road_spec),
                        "sim": asdict(cfg), "version": __version__}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 

@@ -141,11 +141,15 @@ def test_failures_penalised_and_infeasible_region_avoided(tmp_path):
 
 def test_bad_options_exit_2(tmp_path):
     for args in (["--pop", "2"], ["--algorithm", "sga"], ["--variables", "front_spring,wings"],
-                 ["--bounds", "2,1"], ["--objectives", "f1,f99"], ["--scheduler", "tcp://127.0.0.1:1"]):
+                 ["--bounds", "2,1"], ["--objectives", "f1,f99"], ["--scheduler", "tcp://127.0.0.1:1"],
+                 ["--algorithm", "nsga3", "--pop", "6"],  # fewer reference directions than objectives
+                 ["--tyre-model", "contact"],  # the bump course is rough: contact runs smooth roads only
+                 ["--variables", "tyre_stiffness", "--bounds", "0.3,2"]):  # 0.3 x Cz breaks the MF law
         r = subprocess.run([sys.executable, "-m", "ridesim", "optimize", *args, "--out", str(tmp_path / "x")],
                            capture_output=True, text=True)
         assert r.returncode == 2, (args, r.stderr[-500:])
         assert "Traceback" not in r.stderr
+        assert not (tmp_path / "x" / "evaluations.sqlite").exists(), args
 
 
 @pytest.mark.slow

@@ -121,6 +121,8 @@ def cli(*args):
     (["--set", "tyre.tandem_base_ratio=3"], "tyre.tandem_base_ratio"),
     (["--set", "tyre.belt_frequency_hz=5"], "tyre.belt_frequency_hz"),
     (["--set", "tyre.belt_mass_kg=0"], "tyre.belt_mass_kg"),
+    (["--tyre-model", "ring", "--set", "tyre.belt_frequency_hz=25"], "must be stiffer than the tyre"),
+    (["--tyre-model", "contact"], "smooth roads only"),
     (["--set", "tyre.bottom_stiffness_n_per_m=-1"], "tyre.bottom_stiffness_n_per_m"),
     (["--set", "tyre.rim_radius_m=0.31"], "rim_radius_m"),
     (["--set", "tyre.quadratic_stiffness_coeff=80"], "quadratic_stiffness_coeff"),
@@ -138,9 +140,10 @@ def test_a_car_built_for_another_coupling_is_refused(vehicle):
 
     car = ridesim.build_car(vehicle)  # road-following tyres from the hub
     road = ridesim.build_road("bump")
-    for model in ("ring", "contact"):
+    smooth = ridesim.build_road("bump", iso_class="none")
+    for model, rd in (("ring", road), ("contact", smooth)):
         with pytest.raises(InputError, match="car"):
-            simulate(vehicle, road, SimConfig(tyre_model=model), car=car)
+            simulate(vehicle, rd, SimConfig(tyre_model=model), car=car)
     assert simulate(vehicle, road, SimConfig(tyre_model="point"), car=car).ok
 
 

@@ -41,7 +41,7 @@ def vehicle_report(vehicle: Vehicle, kinematics: dict, preload, m: mujoco.MjMode
     axles = {}
     for axle, corners in AXLE_CORNERS.items():
         kin = kinematics[corners[0]]
-        k_t = v.tyre.vertical_stiffness_n_per_m
+        k_t = v.tyre.stiffness_n_per_m(v.static_tyre_deflection_m(axle))  # tangent at the static load
         ride = 1.0 / (1.0 / kin.wheel_rate_n_per_m + 1.0 / k_t)
         suspension = suspension_of(v, axle)
         axles[axle] = {

@@ -5,8 +5,9 @@ MuJoCo actuators are affine in the tendon length, so the MF-Tyre law F(delta) (q
 ridesim.params.schema.Tyre) is realised as a sum of compression-only segments,
     F = sum_i k_i max(0, delta - delta_i),
 which interpolates the law exactly at its nodes: 0, the static deflection of each axle (so
-static loads are exact) and a uniform grid up to the bottoming depth (node spacing 8 mm:
-at most 10 N from the law between nodes for the TNO tyre). A linear tyre is one segment.
+static loads are exact; with nodes 2 mm either side, so the stiffness about the static state
+is the law's tangent) and a uniform grid up to the bottoming depth (node spacing 8 mm: at most
+10 N from the law between nodes for the TNO tyre). A linear tyre is one segment.
 Bottoming is one more segment of ``bottom_stiffness`` from the bottoming depth on. Every
 element is native to MuJoCo, so ``mujoco.rollout`` still runs the whole run.
 
@@ -26,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 NODE_SPACING_M = 0.008  # law nodes below the bottoming depth
+STATIC_NEIGHBOUR_M = 0.002  # nodes this far either side of each static deflection
 LAW_RANGE_M = 0.10  # nodes up to here when the tyre has no bottoming depth
 
 
@@ -40,7 +42,13 @@ class Segment:
 def _nodes(tyre, static_deflections: list[float]) -> np.ndarray:
     top = tyre.bottoming_depth_m if math.isfinite(tyre.bottoming_depth_m) else LAW_RANGE_M
     grid = np.linspace(0.0, top, max(2, int(math.ceil(top / NODE_SPACING_M)) + 1))
-    extra = [d for d in static_deflections if 0.0 < d < top]
+    # each static deflection is a node, with nodes 2 mm either side: the two chords around it
+    # average to the law's tangent there, so small motions about the static state see the
+    # tyre's true stiffness (the linear model and the multibody car agree)
+    extra = [d + e for d in static_deflections for e in (-STATIC_NEIGHBOUR_M, 0.0, STATIC_NEIGHBOUR_M)]
+    extra = [d for d in extra if 0.0 < d < top]
+    # drop grid nodes that would leave a sliver next to those
+    grid = [g for g in grid if g == 0.0 or min(abs(g - d) for d in extra) > 0.5 * STATIC_NEIGHBOUR_M] if extra else grid
     return np.unique(np.concatenate([grid, extra]))
 
 
@@ -64,7 +72,7 @@ def segments(tyre, static_deflections: list[float], belt_stiffness_n_per_m: floa
 
 def bottoming(tyre) -> Segment | None:
     """The bottoming element (rim on the road through the tyre), or None."""
-    if tyre.rim_radius_m is None:
+    if not tyre.has_rim:
         return None
     return Segment(tyre.bottoming_depth_m, tyre.bottom_stiffness_n_per_m)
 

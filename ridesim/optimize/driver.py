@@ -26,6 +26,7 @@ from ridesim.optimize.problem import StudySpec, SuspensionProblem
 from ridesim.optimize.runners import DaskRunner, LocalRunner
 from ridesim.optimize.state import load_state, mismatches, save_state
 from ridesim.optimize.store import EvalStore, Evaluation
+from ridesim.summary import vehicle_record
 
 ALGORITHMS = ("nsga2", "nsga3", "unsga3")
 
@@ -99,6 +100,9 @@ class Settings:
         """Validate the settings (InputError names the option and its range)."""
         if not (4 <= self.pop <= 10000):
             raise InputError(f"--pop = {self.pop}: allowed range [4, 10000]")
+        if self.algorithm in ("nsga3", "unsga3") and self.pop < n_obj:
+            raise InputError(f"--pop = {self.pop}: {self.algorithm} needs at least one reference direction per "
+                             f"objective, so a population >= {n_obj} (the number of objectives)")
         if not (1 <= self.gens <= 10000):
             raise InputError(f"--gens = {self.gens}: allowed range [1, 10000]")
         if self.algorithm not in ALGORITHMS:
@@ -141,7 +145,7 @@ def _population_stats(spec, algorithm, gen, evaluator, sims_before, seconds) -> 
 
 
 def _study_record(spec: StudySpec, settings: Settings) -> dict:
-    return {"vehicle": spec.vehicle.model_dump(mode="json"), "road": asdict(spec.road),
+    return {"vehicle": vehicle_record(spec.vehicle), "road": asdict(spec.road),
             "config": asdict(spec.config), "variables": list(spec.variables), "bounds": [spec.lower, spec.upper],
             "objectives": list(spec.objectives), "pop": settings.pop, "gens": settings.gens,
             "algorithm": settings.algorithm, "seed": settings.seed,
@@ -174,11 +178,13 @@ def run_optimization(spec: StudySpec, settings: Settings, out: Path,
             if state_path.exists():
                 state = load_state(state_path)
         # every file is checked (and the state rebuilt from the store) before anything is written
-        store = EvalStore(store_path, must_exist=state is not None)
-        runner = None
+        algorithm = make_algorithm(settings.algorithm, settings.pop, len(spec.objectives), settings.seed)
+        # a cluster that cannot be reached is refused before the store is touched
+        runner = DaskRunner(settings.scheduler) if settings.scheduler else LocalRunner(settings.workers)
+        store = None
         try:
+            store = EvalStore(store_path, must_exist=state is not None)
             evaluator = Evaluator(spec, store, None)
-            algorithm = make_algorithm(settings.algorithm, settings.pop, len(spec.objectives), settings.seed)
             algorithm.setup(SuspensionProblem(spec, evaluator), termination=("n_gen", settings.gens),
                             seed=settings.seed, verbose=False)
             history: list[GenerationStats] = []
@@ -187,7 +193,6 @@ def run_optimization(spec: StudySpec, settings: Settings, out: Path,
                 report(f"resumed after generation {len(history)} ({store.count()} evaluations stored)")
             write_json_atomic(study_path, record)
             store.begin_session()
-            runner = DaskRunner(settings.scheduler) if settings.scheduler else LocalRunner(settings.workers)
             evaluator.runner = runner
             baseline = evaluator(np.ones((1, len(spec.variables))))[0]
             if not baseline.ok:
@@ -209,9 +214,9 @@ def run_optimization(spec: StudySpec, settings: Settings, out: Path,
             result = algorithm.result()
             summary = write_results(out, spec, settings, result, baseline, history, store, evaluator)
         finally:
-            if runner is not None:
-                runner.close()
-            store.close()
+            runner.close()
+            if store is not None:
+                store.close()
     return summary
 
 

@@ -21,8 +21,9 @@ from ridesim.names import CONSTRAINT_NAMES, DESIGN_VARIABLES, OBJECTIVE_NAMES, S
 from ridesim.optimize.store import Evaluation
 from ridesim.params import Vehicle, apply_scale, validate
 from ridesim.sim.config import SimConfig
+from ridesim.sim.plan import plan_run
 from ridesim.sim.simulate import simulate
-from ridesim.summary import build_summary
+from ridesim.summary import build_summary, vehicle_record
 from ridesim.version import __version__
 from roads.spec import RoadSpec
 
@@ -58,12 +59,18 @@ class StudySpec:
         self.config.validate()
         if self.road.course != "bump":
             raise InputError("optimisation objectives f1..f8 need the bump course (--course bump)")
-        apply_scale(self.vehicle.model_dump(mode="json"), {v: 1.0 for v in self.variables})  # the car has them
+        for factor in (self.lower, self.upper):  # both corners of the design space are valid vehicles
+            try:
+                self.vehicle_for([factor] * len(self.variables))
+            except InputError as exc:
+                raise InputError(f"--bounds {self.lower},{self.upper}: every factor at {factor} gives an invalid "
+                                 f"vehicle: {exc}") from None
+        plan_run(self.vehicle, self.road.build(), self.config)  # the road suits the run and the tyre model
         return self
 
     def result_key(self) -> str:
         """Hash of everything but the design vector and the objective subset."""
-        blob = json.dumps({"vehicle": self.vehicle.model_dump(mode="json"), "road": asdict(self.road),
+        blob = json.dumps({"vehicle": vehicle_record(self.vehicle), "road": asdict(self.road),
                            "config": asdict(self.config), "variables": self.variables,
                            "version": __version__}, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()

@@ -132,7 +132,7 @@ class Tyre(_Model):
     # defaults: the linear, bottoming-free tyre of the first version (old vehicle files load)
     nominal_load_n: float = Field(default=4000.0, ge=500.0, le=50000.0)  # Fz0 (FNOMIN)
     quadratic_stiffness_coeff: float = Field(default=0.0, ge=0.0, le=100.0)  # q_Fz2 (Q_FZ2)
-    rim_radius_m: float | None = Field(default=None, ge=0.05, le=0.55)  # RIM_RADIUS; None: no bottoming
+    rim_radius_m: float | None = Field(default=None, ge=0.0, le=0.55)  # RIM_RADIUS; None or 0: no bottoming
     bottom_offset_m: float = Field(default=0.01, ge=0.0, le=0.1)  # BOTTOM_OFFST
     bottom_stiffness_n_per_m: float = Field(default=2.0e6, ge=1.0e4, le=1.0e8)  # BOTTOM_STIFF
     belt_mass_kg: float = Field(default=7.7, gt=0.0, le=50.0)  # BELT_MASS (ring model)
@@ -147,9 +147,14 @@ class Tyre(_Model):
         if q1_sq <= 4.0 * self.quadratic_stiffness_coeff:
             raise ValueError(f"quadratic_stiffness_coeff = {self.quadratic_stiffness_coeff}: must be below "
                              f"(Cz R0 / Fz0)^2 / 4 = {q1_sq / 4:.3g} (else the law has no positive linear term)")
-        if self.rim_radius_m is not None and self.bottoming_depth_m < 0.01:
+        if self.has_rim and self.bottoming_depth_m < 0.01:
             raise ValueError("rim_radius_m + bottom_offset_m must stay >= 0.01 m below unloaded_radius_m")
         return self
+
+    @property
+    def has_rim(self) -> bool:
+        """Whether the tyre bottoms on a rim (a rim radius is given and not 0)."""
+        return bool(self.rim_radius_m)
 
     @property
     def linear_coeff(self) -> float:
@@ -160,7 +165,7 @@ class Tyre(_Model):
     @property
     def bottoming_depth_m(self) -> float:
         """Deflection where the rim starts to bottom (inf without a rim radius)."""
-        if self.rim_radius_m is None:
+        if not self.has_rim:
             return math.inf
         return self.unloaded_radius_m - self.rim_radius_m - self.bottom_offset_m
 
@@ -173,7 +178,7 @@ class Tyre(_Model):
         else:
             x = d / r0
             force = self.nominal_load_n * (self.linear_coeff * x + q2 * x * x)
-        if self.rim_radius_m is not None:
+        if self.has_rim:
             force = force + self.bottom_stiffness_n_per_m * np.maximum(d - self.bottoming_depth_m, 0.0)
         return force
 

@@ -1,6 +1,7 @@
 """What every tyre coupling hands to the runner, and the pieces they share.
 
-A coupling is a module with ``NAME``, a one-line ``DESCRIPTION`` and
+A coupling is a module with ``NAME``, a one-line ``DESCRIPTION``, ``check(vehicle, road, cfg)``
+(raises InputError for a road it cannot run, before anything is written) and
 ``prepare(vehicle, road, cfg, t, plan, car) -> Prepared``: it builds (or takes) the car,
 sets its initial state and computes every control of the run before the run starts, so the
 runner needs one ``mujoco.rollout`` call per chunk and no Python in the loop.

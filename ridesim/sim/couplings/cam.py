@@ -4,6 +4,7 @@ enveloping model) with the tyre's cam parameters (roads.envelope.effective_road)
 from __future__ import annotations
 
 from ridesim.sim.couplings import road_following
+from ridesim.sim.couplings.road_following import check  # noqa: F401 - every road suits it
 
 NAME = "cam"
 DESCRIPTION = "tandem elliptical cam effective road (MF-Swift style enveloping)"

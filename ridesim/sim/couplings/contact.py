@@ -13,9 +13,11 @@ deflection wrong by factors of 2 to 18). This coupling therefore runs smooth roa
 the flat course, and the bump course with ``iso_class="none"``.
 
 Calibration (MUJOCO_NOTES): solref in direct mode is in acceleration units, so each tyre
-gets stiffness k_t * A and damping c_t * A with A = efc_diagA of its contact row at the
+gets stiffness k * A and damping c_t * A with A = efc_diagA of its contact row at the
 static pose, and solimp (0.01, 0.01, 0.001): measured static deflection within 1 % of
-F / k_t, damping force exact.
+F / k, damping force exact. The contact is a linear spring: k is the secant of the tyre's
+law at its axle's static load, F_s / delta_s, so the static state is exact; it has neither
+the law's progression nor bottoming (a rigid-disc bound, not a tyre model).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import numpy as np
 
 from ridesim.errors import InputError
 from ridesim.model.build import build_car
-from ridesim.names import CORNERS, DRIVE, TYRE, TYRE_CONTACT, corner_part
+from ridesim.names import CORNER_AXLE, CORNERS, DRIVE, TYRE, TYRE_CONTACT, corner_part
 from ridesim.sim.couplings.base import Prepared, initial_data
 
 NAME = "contact"
@@ -47,11 +49,8 @@ def obstacle_mesh(obs, half_width_m: float = 2.5, depth_m: float = 0.01) -> np.n
     return np.array(pts)
 
 
-def prepare(vehicle, road, cfg, t, plan, car=None) -> Prepared:
-    """Car with the road plane and obstacle in its scene, state and controls."""
-    if car is not None:
-        raise InputError("car: the contact coupling builds its own car (its model holds the road); "
-                         "pass car=None")
+def check(vehicle, road, cfg) -> None:
+    """Refuse a road this coupling cannot run (before anything is written)."""
     if road.meta.get("iso_class"):
         raise InputError(
             "tyre_model contact: runs on smooth roads only (flat course, or bump course with "
@@ -60,7 +59,16 @@ def prepare(vehicle, road, cfg, t, plan, car=None) -> Prepared:
         )
     obs = road.obstacle()
     if obs is not None and obs.shape == "pothole":
-        raise InputError("tyre_model contact: a pothole is not convex; use the follower tyre")
+        raise InputError("tyre_model contact: a pothole is not convex; use a road-following tyre model")
+
+
+def prepare(vehicle, road, cfg, t, plan, car=None) -> Prepared:
+    """Car with the road plane and obstacle in its scene, state and controls."""
+    if car is not None:
+        raise InputError("car: the contact coupling builds its own car (its model holds the road); "
+                         "pass car=None")
+    check(vehicle, road, cfg)
+    obs = road.obstacle()
     s0 = plan["front_axle_start_m"]
     r0 = vehicle.tyre.unloaded_radius_m
     length = road.length_m
@@ -93,8 +101,10 @@ def _calibrate(m: mujoco.MjModel, car, vehicle) -> None:
     d = mujoco.MjData(m)
     d.qpos[:] = car.qpos_eq
     mujoco.mj_forward(m, d)
-    k_t, c_t = vehicle.tyre.vertical_stiffness_n_per_m, vehicle.tyre.vertical_damping_n_s_per_m
+    c_t = vehicle.tyre.vertical_damping_n_s_per_m
     for corner in CORNERS:
+        axle = CORNER_AXLE[corner]
+        k_t = vehicle.static_corner_load_n(axle) / vehicle.static_tyre_deflection_m(axle)
         gid = m.geom(corner_part(corner, TYRE)).id
         rows = [d.contact[i].efc_address for i in range(d.ncon)
                 if gid in (d.contact[i].geom1, d.contact[i].geom2)]

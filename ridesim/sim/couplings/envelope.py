@@ -5,6 +5,7 @@ static load (roads.envelope.disc_envelope)."""
 from __future__ import annotations
 
 from ridesim.sim.couplings import road_following
+from ridesim.sim.couplings.road_following import check  # noqa: F401 - every road suits it
 
 NAME = "envelope"
 DESCRIPTION = "disc overlap area at the static load, as an equivalent depth (Chrono ENVELOPE)"

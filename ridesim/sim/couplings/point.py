@@ -4,6 +4,7 @@ Chrono's SINGLE_POINT collision and the Adams PAC2002 default)."""
 from __future__ import annotations
 
 from ridesim.sim.couplings import road_following
+from ridesim.sim.couplings.road_following import check  # noqa: F401 - every road suits it
 
 NAME = "point"
 DESCRIPTION = "the road height under the wheel centre (single-point contact)"

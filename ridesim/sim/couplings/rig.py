@@ -6,6 +6,7 @@ the cam (ridesim.sim.road_input.rig_correction)."""
 from __future__ import annotations
 
 from ridesim.sim.couplings import road_following
+from ridesim.sim.couplings.road_following import check  # noqa: F401 - every road suits it
 
 NAME = "rig"
 DESCRIPTION = "the virtual flexible-ring rig's effective road of the obstacle at the static load"

@@ -23,6 +23,10 @@ from ridesim.sim.couplings.base import Prepared, initial_data
 from ridesim.sim.road_input import enveloped_inputs
 
 
+def check(vehicle, road, cfg) -> None:
+    """Every road suits a road-following coupling."""
+
+
 def prepare(vehicle, road, cfg, t, plan, car, *, profile: str, tyres: str = "tendon") -> Prepared:
     """Car (built, or the given one if it fits), initial state and every control of the run.
 

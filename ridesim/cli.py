@@ -263,6 +263,8 @@ def sweep(
     tyre_model: str = TyreOpt,
     timestep: float = DtOpt,
     jobs: int | None = typer.Option(None, "--jobs", help="parallel processes (default: cores)"),
+    units: str = typer.Option("m/s2", "--units", help="accelerations in the plots: m/s2 or g (the study's)"),
+    all_metrics: bool = typer.Option(False, "--all-metrics", help="also one plot per metric in plots/metrics/"),
     out: Path = typer.Option(Path("runs/sweep"), "--out", help="sweep folder"),
 ):
     """Speed sweep (the main job) or, with --vary, a design-variable sweep at one speed."""
@@ -279,7 +281,8 @@ def sweep(
         speed_list = _floats(speeds, "--speeds")
         cfg, kw = _config(speed_list[0], tyre_model, timestep), {"speeds": speed_list}
     with _progress_bar("runs") as progress:
-        job_list, summaries = run_sweep(v, road_spec, cfg, out, n_jobs=jobs, progress=progress, **kw)
+        job_list, summaries = run_sweep(v, road_spec, cfg, out, n_jobs=jobs, progress=progress, units=units,
+                                        all_metrics=all_metrics, **kw)
     failed = [(j.label, s["error"]) for j, s in zip(job_list, summaries) if not s["ok"]]
     for job, s in zip(job_list, summaries):
         if s["ok"] and s["objectives"]:

@@ -26,6 +26,7 @@ from ridesim.summary import flat_metrics
 from roads.spec import RoadSpec
 
 Progress = Callable[[int, int], None]
+UNITS = ("m/s2", "g")  # accelerations in plots: SI, or the study's g
 
 
 def speed_jobs(vehicle: Vehicle, road: RoadSpec, config: SimConfig, speeds: list[float],
@@ -75,9 +76,11 @@ def run_jobs(jobs: list[RunJob], n_jobs: int | None = None, progress: Progress |
     return [results[i] for i in range(len(jobs))]
 
 
-def write_sweep(out: Path, jobs: list[RunJob], summaries: list[dict], x_key: str, x_label: str) -> None:
-    """sweep.csv (one row per run, the summary's flat metrics) and the overlay and metric plots."""
-    from ridesim.plots.sweep import metric_plots, overlay_plots
+def write_sweep(out: Path, jobs: list[RunJob], summaries: list[dict], x_key: str, x_label: str,
+                units: str = "m/s2", all_metrics: bool = False) -> None:
+    """sweep.csv (one row per run, the summary's flat metrics), the overlays, the objectives
+    page and, with ``all_metrics``, one plot per metric in plots/metrics/."""
+    from ridesim.plots.sweep import metric_plots, objective_plots, overlay_plots
 
     rows = []
     for job, summary in zip(jobs, summaries):
@@ -97,13 +100,16 @@ def write_sweep(out: Path, jobs: list[RunJob], summaries: list[dict], x_key: str
     runs = [(job.label, read_signals(Path(job.folder) / "signals.parquet"), s)
             for job, s in zip(jobs, summaries) if s["ok"]]
     if runs:
-        overlay_plots(runs, out / "plots", title=x_label)
-        metric_plots(rows, x_key, x_label, out / "plots")
+        overlay_plots(runs, out / "plots", title=f"sweep over {x_label}", units=units)
+        objective_plots(rows, x_key, x_label, out / "plots", units=units)
+        if all_metrics:
+            metric_plots(rows, x_key, x_label, out / "plots" / "metrics")
 
 
 def sweep(vehicle: Vehicle, road: RoadSpec, config: SimConfig, out: Path, *, speeds: list[float] | None = None,
           vary: tuple[str, list[float]] | None = None, n_jobs: int | None = None,
-          progress: Progress | None = None) -> tuple[list[RunJob], list[dict]]:
+          progress: Progress | None = None, units: str = "m/s2",
+          all_metrics: bool = False) -> tuple[list[RunJob], list[dict]]:
     """A speed sweep (``speeds``, km/h) or, with ``vary=(name, factors)``, a design-variable
     sweep at ``config.speed_kmh``, into ``out`` (one folder per run, sweep.csv, plots).
 
@@ -111,6 +117,8 @@ def sweep(vehicle: Vehicle, road: RoadSpec, config: SimConfig, out: Path, *, spe
     """
     if n_jobs is not None and not (1 <= n_jobs <= 256):
         raise InputError(f"--jobs = {n_jobs}: allowed range [1, 256]")
+    if units not in UNITS:
+        raise InputError(f"--units {units!r}: allowed {', '.join(UNITS)}")
     out = Path(out)
     if vary is not None:
         name, factors = vary
@@ -126,5 +134,5 @@ def sweep(vehicle: Vehicle, road: RoadSpec, config: SimConfig, out: Path, *, spe
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out):  # a second sweep into the same folder is refused
         summaries = run_jobs(jobs, n_jobs, progress)
-        write_sweep(out, jobs, summaries, x_key, x_label)
+        write_sweep(out, jobs, summaries, x_key, x_label, units, all_metrics)
     return jobs, summaries

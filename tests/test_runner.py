@@ -149,7 +149,7 @@ def test_sweep_writes_the_contract(tmp_path):
             assert (folder / name).exists(), name
         sig = read_signals(folder / "signals.parquet")
         assert list(sig) == signal_columns()
-    for name in ("overlay_floor.png", "overlay_seat_rail.png", "overlay_wheels.png", "metrics.png"):
+    for name in ("overlay_floor.png", "overlay_seat_rail.png", "overlay_wheels.png", "objectives.png"):
         assert (out / "plots" / name).exists()
     # an interrupted sweep re-run reuses finished speeds: delete one, keep the other
     (out / rows[1]["folder"] / "summary.json").unlink()
@@ -170,3 +170,17 @@ def test_vary_sweep(tmp_path):
     soft, stiff = (json.loads((out / r["folder"] / "summary.json").read_text()) for r in rows)
     assert soft["vehicle"]["rear"]["spring_rate_n_per_m"] == pytest.approx(22730 * 0.5)
     assert stiff["vehicle"]["rear"]["spring_rate_n_per_m"] == pytest.approx(22730 * 2)
+
+
+def test_sweep_plots_in_g_with_every_metric_on_request(tmp_path):
+    out = tmp_path / "sw"
+    r = subprocess.run([sys.executable, "-m", "ridesim", "sweep", "--speeds", "30,60", "--units", "g",
+                        "--all-metrics", "--jobs", "2", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (out / "plots" / "objectives.png").stat().st_size > 50_000
+    metrics = list((out / "plots" / "metrics").glob("*.png"))
+    assert len(metrics) > 40  # one readable plot per metric of sweep.csv, not a mosaic
+    assert not (out / "plots" / "metrics.png").exists()
+    bad = subprocess.run([sys.executable, "-m", "ridesim", "sweep", "--units", "furlong", "--out", str(tmp_path / "b")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "m/s2, g" in bad.stderr and not (tmp_path / "b").exists()

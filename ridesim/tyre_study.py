@@ -24,6 +24,13 @@ from ridesim.sim.road_input import PROFILES, effective_profile
 SAMPLE_M = 0.002  # road sampling of the models' effective inputs
 
 
+def _obstacle_profile(vehicle, spec: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Wheel-centre positions (m, obstacle from 0) and the road under them for a rig obstacle."""
+    r0 = vehicle.tyre.unloaded_radius_m
+    x = np.arange(-1.2, 1.2 + SAMPLE_M / 2, SAMPLE_M)
+    return x, tyre_rig.obstacle_road(spec, -1.2 - 2 * r0, 1.2 + 2 * r0, SAMPLE_M).height(x)
+
+
 def _model_row(vehicle, axle: str, x: np.ndarray, z: np.ndarray, profile: str, step: float | None) -> dict:
     w = effective_profile(vehicle, axle, z, SAMPLE_M, profile)
     delta = vehicle.static_tyre_deflection_m(axle)
@@ -35,10 +42,7 @@ def compare(vehicle, rig: dict[str, dict], axle: str) -> dict:
     """Each model's metrics beside the rig's (constant load) on every rig obstacle."""
     out = {}
     for name, spec in tyre_rig.rig_obstacles().items():
-        r0 = vehicle.tyre.unloaded_radius_m
-        road = tyre_rig.obstacle_road(spec, -1.2 - 2 * r0, 1.2 + 2 * r0, SAMPLE_M)
-        x = np.arange(-1.2, 1.2 + SAMPLE_M / 2, SAMPLE_M)
-        z = road.height(x)
+        x, z = _obstacle_profile(vehicle, spec)
         step = spec["height_m"] if spec["family"] == "step" else None
         rows = {p: _model_row(vehicle, axle, x, z, p, step) for p in PROFILES}
         result = rig[name]
@@ -67,10 +71,7 @@ def panels(vehicle, out: Path, names=("cleat_60mm", "cleat_20mm")) -> list[dict]
     result = []
     for axle in ("front", "rear"):
         for name in names:
-            spec = tyre_rig.rig_obstacles()[name]
-            r0 = vehicle.tyre.unloaded_radius_m
-            x = np.arange(-1.2, 1.2 + SAMPLE_M / 2, SAMPLE_M)
-            z = tyre_rig.obstacle_road(spec, -1.2 - 2 * r0, 1.2 + 2 * r0, SAMPLE_M).height(x)
+            x, z = _obstacle_profile(vehicle, tyre_rig.rig_obstacles()[name])
             curves = {p: effective_profile(vehicle, axle, z, SAMPLE_M, p) for p in PROFILES}
             rig = np.genfromtxt(out / axle / f"{name}.csv", delimiter=",", names=True)
             curves["rig"] = np.interp(x, rig["x_m"], rig["w_const_load_m"])

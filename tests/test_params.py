@@ -139,5 +139,4 @@ def test_scale_accepts_every_design_variable():
         assert getattr(getattr(v, var.section), var.key) == pytest.approx(1.5 * getattr(getattr(base, var.section),
                                                                                      var.key))
     with pytest.raises(InputError, match="no rear.twist_beam_torsion|twist_beam"):
-        load_vehicle("baseline_dw", ["rear.twist_beam_torsion_n_m_per_rad=1"], {"twist_beam": 2.0}) if False \
-            else parse_scale("twist_beam=99")
+        parse_scale("twist_beam=99")

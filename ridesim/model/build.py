@@ -19,7 +19,6 @@ from dataclasses import dataclass, field, replace
 import mujoco
 import numpy as np
 
-from ridesim import names
 from ridesim.errors import InputError, RunFailed
 from ridesim.model.kinematics import CornerKinematics, arm_dof, corner_kinematics
 from ridesim.model.mjcf import Preload, render
@@ -77,7 +76,7 @@ def flat_road_ctrl(m: mujoco.MjModel, vehicle: Vehicle, speed_mps: float = 0.0,
     """Controls of a road-following car standing (or driving) on a flat road at z = 0."""
     ctrl = np.zeros(m.nu)
     for corner in CORNERS:
-        for a in tyre_actuators(vehicle, corner, CORNER_AXLE[corner], tyres, names):
+        for a in tyre_actuators(vehicle, corner, CORNER_AXLE[corner], tyres):
             ctrl[m.actuator(a.name).id] = a.ctrl_flat
     if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, DRIVE) >= 0:
         ctrl[m.actuator(DRIVE).id] = speed_mps

@@ -94,7 +94,7 @@ def render(
     tyre_ctx = []
     for c in names.CORNERS:
         axle = names.CORNER_AXLE[c]
-        acts = tyre_actuators(vehicle, c, axle, tyres, names) if tyres != "geom" else []
+        acts = tyre_actuators(vehicle, c, axle, tyres) if tyres != "geom" else []
         tyre_ctx.append({
             "names": names.corner_names(c),
             "road_pos": [wc[c][0], wc[c][1], -ROAD_POINT_DEPTH_M],

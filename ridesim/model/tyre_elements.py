@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ridesim import names
+
 NODE_SPACING_M = 0.008  # law nodes below the bottoming depth
 STATIC_NEIGHBOUR_M = 0.002  # nodes this far either side of each static deflection
 LAW_RANGE_M = 0.10  # nodes up to here when the tyre has no bottoming depth
@@ -103,7 +105,7 @@ class Actuator:
     damping: float
 
 
-def tyre_actuators(vehicle, corner: str, axle: str, tyres: str, names) -> list[Actuator]:
+def tyre_actuators(vehicle, corner: str, axle: str, tyres: str) -> list[Actuator]:
     """Every actuator of one corner's road-following tyre (``tyres`` = ``tendon`` or ``ring``)."""
     tyre = vehicle.tyre
     statics = [vehicle.static_tyre_deflection_m(a) for a in ("front", "rear")]

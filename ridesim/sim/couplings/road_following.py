@@ -14,7 +14,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ridesim import names
 from ridesim.errors import InputError
 from ridesim.model.build import build_car
 from ridesim.model.tyre_elements import ROAD_POINT_DEPTH_M, tyre_actuators
@@ -50,7 +49,7 @@ def prepare(vehicle, road, cfg, t, plan, car, *, profile: str, tyres: str = "ten
     mocap = np.zeros((n, m.nmocap, 3))
     for corner in CORNERS:
         z, dz = inputs[corner]
-        for a in tyre_actuators(vehicle, corner, CORNER_AXLE[corner], tyres, names):
+        for a in tyre_actuators(vehicle, corner, CORNER_AXLE[corner], tyres):
             column = np.full(n, a.ctrl_flat)
             if a.damping:
                 # restores the road-velocity part of the damper force (mocap bodies have no

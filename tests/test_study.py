@@ -1,0 +1,86 @@
+"""ridesim study: the paper's table read as documented, conclusions checked, one command end to end."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from ridesim.cli import app
+from ridesim.study import compare, paper
+
+
+def _objectives(scale=1.0, **over):
+    base = {f"f{i}": scale * v for i, v in enumerate([2.6, 5.6, 2.1, 4.4, 4.2, 6.9, 3.3, 5.4], 1)}
+    base.update(f9=0.24, f10=0.35, f11=0.010, f12=0.013)
+    base.update(over)
+    return base
+
+
+def test_table3_reading_by_location():
+    """Printed rows 1-8 go to f1, f3, f2, f4, f5, f7, f6, f8 (local then global by location)."""
+    read = paper.paper_objectives()
+    assert read["f1"][:2] == (0.094, 0.081)
+    assert read["f3"][:2] == (0.071, 0.068)
+    assert read["f2"][:2] == (0.167, 0.141)
+    assert read["f8"][:2] == (0.183, 0.167)
+    # the reading makes the paper's own text true: local > global and rear > front at every point
+    for local, glob in compare.LOCAL_GLOBAL:
+        assert read[local][0] > read[glob][0]
+    for rear, front in compare.REAR_FRONT:
+        assert read[rear][0] > read[front][0]
+    factors = paper.paper_optimum_factors()
+    assert factors["front_damper"] == pytest.approx(1 - 0.3642, abs=1e-3)
+
+
+def test_table3_units_and_ratios():
+    """Comfort rows in g with a ratio, loads as ratios with kN beside, deflections without a ratio."""
+    rows = compare.table3(_objectives(), _objectives(0.9), {"front": 3000.0, "rear": 2000.0})
+    assert [r["objective"] for r in rows] == paper.TABLE3_READING
+    f1 = rows[0]
+    assert f1["ours_before"] == pytest.approx(2.6 / paper.G0)
+    assert f1["ratio_before"] == pytest.approx(2.6 / paper.G0 / 0.094)
+    assert f1["ours_change_percent"] == pytest.approx(-10.0)
+    f9 = rows[8]
+    assert f9["ratio_before"] == pytest.approx(0.24 / 0.248) and f9["ours_before_kn"] == pytest.approx(0.72)
+    assert rows[10]["ratio_before"] is None and rows[10]["kind"] == "deflection"
+
+
+def test_conclusion_checks():
+    """Verdicts count the comparisons that hold; a mechanism is kept only where one fails."""
+    rising = {30.0: _objectives(1.0), 40.0: _objectives(1.1), 50.0: _objectives(1.2), 60.0: _objectives(1.3)}
+    verdict = compare.speed_trend(rising, "mechanism")
+    assert verdict["reproduced"] and verdict["holds"] == verdict["of"] == 24 and verdict["mechanism"] is None
+    falling = dict(rising)
+    falling[60.0] = _objectives(1.1)
+    verdict = compare.speed_trend(falling, "shorter pulse")
+    assert not verdict["reproduced"] and verdict["holds"] == 16 and verdict["mechanism"] == "shorter pulse"
+    assert compare.local_vs_global(_objectives())["reproduced"]
+    assert not compare.rear_vs_front(_objectives(f1=9.0))["reproduced"]
+    base = _objectives()
+    factors = {"front_damper": {2.0: _objectives(1.2)}, "rear_damper": {2.0: _objectives(0.9)}}
+    verdict = compare.factor_effect("damper", base, factors, ["front_damper", "rear_damper"], False, False, "m")
+    assert verdict["holds"] == 8 and verdict["of"] == 16 and not verdict["reproduced"]
+    best = {"best": {"change_percent": {**{f"f{i}": -10.0 for i in range(1, 9)}, "f9": 7.0, "f10": 20.0},
+                     "factors": {"front_spring": 0.8, "rear_spring": 0.9, "front_damper": 0.6, "rear_damper": 1.1}}}
+    comfort, loads, params = compare.optimum_checks(best)
+    assert comfort["reproduced"] and (loads["holds"], loads["of"]) == (1, 2) and params["holds"] == 3
+    assert all(not c["reproduced"] for c in compare.optimum_checks(None))
+
+
+def test_study_quick_end_to_end(tmp_path):
+    """One command runs the whole study at the quick scale and writes study.json, report.md and report.html."""
+    out = tmp_path / "study"
+    result = CliRunner().invoke(app, ["study", "--quick", "--jobs", "2", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    record = json.loads((out / "study.json").read_text())
+    assert record["quick"] and record["optimisation"]["population"] == 20
+    assert [c["key"] for c in record["conclusions"]] == list(paper.CONCLUSIONS)
+    assert len(record["table3"]) == 12 and all(r["ours_before"] is not None for r in record["table3"])
+    for c in record["conclusions"]:
+        assert c["reproduced"] or c["mechanism"], c  # a disagreement names its mechanism
+    md = (out / "report.md").read_text()
+    assert "not a printed fact" in md and "f (g)" in md
+    assert (out / "plots" / "factors_rear_seat_rail.png").stat().st_size > 10_000
+    assert (out / "plots" / "running_rms_30kmh.png").stat().st_size > 10_000
+    assert (out / "report.html").exists()
+    assert (out / "optimisation" / "best.json").exists() and (out / "speeds" / "sweep.csv").exists()

@@ -1,5 +1,8 @@
 """One run as a job: simulate, then write its folder (model, signals, poses, plots, summary last).
 
+The folder's model.xml is the run's scene: the simulated car with the road as visual
+heightfields, placed as the run had it (ridesim.sim.scene).
+
 A job carries only small parameter objects (vehicle, road spec, settings), so it crosses
 process boundaries cheaply; each worker rebuilds the road, which is deterministic. A
 finished run is recognised by its summary.json with the same config key.
@@ -16,6 +19,7 @@ from ridesim.io.runfolder import finish_run, start_run, write_run_data
 from ridesim.params import Vehicle, vehicle_from_dict
 from ridesim.sim.config import SimConfig
 from ridesim.sim.plan import plan_run
+from ridesim.sim.scene import run_scene
 from ridesim.sim.simulate import simulate
 from ridesim.summary import build_summary, config_from_summary, config_key
 from roads.errors import RoadError
@@ -41,7 +45,7 @@ def execute(job: RunJob) -> dict:
     summary = build_summary(result, job.vehicle, road, job.config, job.road)
     summary["label"] = job.label
     folder = start_run(Path(job.folder))
-    write_run_data(folder, result)
+    write_run_data(folder, result, run_scene(result, job.vehicle, road, job.config))
     if job.plots and result.ok:
         from ridesim.plots.run import run_plots
 

@@ -9,6 +9,7 @@ rows run in +y, columns in +x. The geom is placed at the grid centre with z = mi
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,161 @@ def hfield(road: Road, base_m: float = 0.5) -> tuple[dict, np.ndarray]:
         "pos": [(x[-1] + x[0]) / 2, (y[-1] + y[0]) / 2, z_min],
     }
     return ctx, data.astype(np.float32)
+
+
+HFIELD_TOL_M = 2.5e-4  # decimated heightfields hold every road sample within this (m)
+HFIELD_QUANTUM_M = 1.0e-5  # heights are written as integers of this step (m)
+HFIELD_MAX_SPACING_M = 0.5  # coarsest column spacing of a decimated heightfield (m)
+HFIELD_OBSTACLE_MARGIN_M = 0.25  # the fine heightfield reaches this far beyond the obstacle (m)
+_STRIDES = (1, 2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 25, 32, 40, 50, 64, 80, 100, 125, 160, 200, 250)
+_CHUNK = 1 << 18  # road samples per block of the error check at most (a failing stride stops at its first bad block)
+
+
+@dataclass(frozen=True)
+class HfieldTile:
+    """One uniform heightfield of a decimated road: heights ``z_m[row, col]`` at ``y_m[row]``
+    by ``x_m[col]`` (both uniform, increasing), in the road's frame."""
+
+    x_m: np.ndarray
+    y_m: np.ndarray
+    z_m: np.ndarray
+
+    def mjcf(self, quantum_m: float = HFIELD_QUANTUM_M, base_m: float = 0.05) -> dict:
+        """MJCF attributes (MuJoCo convention above): nrow, ncol, size, pos (road frame) and
+        ``elevation``, the heights as integers of ``quantum_m`` above the lowest, written as
+        MJCF wants them: the first row of the text is y = +ry (the field's data row 0 is -ry)."""
+        q = np.rint((self.z_m - self.z_m.min()) / quantum_m).astype(np.int64)
+        top = max(int(q.max()), 1)
+        x, y = self.x_m, self.y_m
+        text = "\n".join(" ".join(map(str, row)) for row in q[::-1])
+        return {"nrow": int(q.shape[0]), "ncol": int(q.shape[1]),
+                "size": [(x[-1] - x[0]) / 2, (y[-1] - y[0]) / 2, top * quantum_m, base_m],
+                "pos": [(x[-1] + x[0]) / 2, (y[-1] + y[0]) / 2, float(self.z_m.min())],
+                "elevation": text}
+
+
+def _row_layouts(road: Road) -> list[np.ndarray]:
+    """Uniform row positions to try, fewest first: rows on the two wheel tracks (the lane is
+    linear between them and constant beyond, roads.courses) spaced track/m, reaching past the
+    lane's edges; then every k-th row of the road's own grid."""
+    y0, y1 = float(road.y_m[0]), float(road.y_m[-1])
+    out = []
+    track = road.meta.get("track_m")
+    if track:
+        for m in (1, 2, 4):
+            step = track / m
+            lo = int(np.floor((y0 + track / 2) / step + 1e-9))
+            hi = int(np.ceil((y1 + track / 2) / step - 1e-9))
+            out.append(-track / 2 + step * np.arange(lo, hi + 1))
+    ny = road.y_m.size
+    out += [road.y_m[::k] for k in range(ny - 1, 0, -1) if (ny - 1) % k == 0]
+    return sorted(out, key=len)
+
+
+def _rows_at(road: Road, y: np.ndarray, cols: slice | np.ndarray) -> np.ndarray:
+    """Heights at rows y (linear across the road's rows, constant beyond its edges)."""
+    f = np.interp(y, road.y_m, np.arange(road.y_m.size))
+    i0 = np.clip(np.floor(f).astype(int), 0, road.y_m.size - 2)
+    w = (f - i0)[:, None]
+    return (1 - w) * road.z_m[i0, cols] + w * road.z_m[i0 + 1, cols]
+
+
+def _error(road: Road, rows: np.ndarray, c0: int, c1: int, stride: int, limit: float = np.inf) -> float:
+    """Largest height difference between the road's samples in columns c0..c1 and the
+    triangulated surface MuJoCo makes of the field (rows, columns c0..c1 every ``stride``);
+    stops as soon as it exceeds ``limit``.
+
+    MuJoCo splits each cell along the diagonal from (x0, y0) to (x1, y1) (checked by ray casts):
+    in cell coordinates u (x), w (y) in [0, 1] the surface is the bilinear one plus
+    (min(u, w) - u w) (z00 - z10 - z01 + z11)."""
+    f = (road.y_m - rows[0]) / (rows[1] - rows[0])
+    rc = np.clip(np.floor(f).astype(int), 0, rows.size - 2)
+    cells = [(r, np.flatnonzero(rc == r)) for r in np.unique(rc)]  # the road's rows in each cell
+    worst = 0.0
+    samples = _CHUNK // 16  # blocks grow from 1/16 of _CHUNK: a bad stride usually fails early
+    b0 = c0
+    while b0 < c1:
+        block = max(stride, (samples // road.y_m.size) // stride * stride)
+        samples = min(2 * samples, _CHUNK)
+        b1 = min(b0 + block, c1)
+        kept = _rows_at(road, rows, slice(b0, b1 + 1, stride))  # columns b0, b0 + stride, ..., b1
+        j = np.arange(b1 - b0 + 1)
+        cc = np.minimum(j // stride, kept.shape[1] - 2)
+        u = (j - cc * stride) / stride
+        along = kept[:, cc] + u * (kept[:, cc + 1] - kept[:, cc])  # each kept row along x
+        step = kept[:, cc] - kept[:, cc + 1]
+        for r, js in cells:
+            w = (f[js] - r)[:, None]
+            zi = (1 - w) * along[r] + w * along[r + 1] + (np.minimum(u, w) - u * w) * (step[r] - step[r + 1])
+            worst = max(worst, float(np.abs(zi - road.z_m[js, b0 : b1 + 1]).max()))
+        if worst > limit:
+            break
+        b0 = b1
+    return worst
+
+
+def _coarse_tiles(n: int, fine: tuple[int, int] | None, stride: int) -> tuple[list, tuple[int, int] | None]:
+    """(first column, last column, stride) of the coarse fields around the fine range, aligned
+    so that each spans whole strides (the fine range widened to meet them), and that range;
+    without a fine range the columns beyond the last whole stride are a field at stride 1."""
+    if fine is None:
+        end = (n - 1) // stride * stride
+        return [(0, end, stride)] + ([(end, n - 1, 1)] if end < n - 1 else []), None
+    a, b = fine[0] // stride * stride, n - 1 - (n - 1 - fine[1]) // stride * stride
+    return [t for t in ((0, a, stride), (b, n - 1, stride)) if t[1] > t[0]], (a, b)
+
+
+def hfield_tiles(road: Road, tol_m: float = HFIELD_TOL_M) -> list[HfieldTile]:
+    """The road as a few uniform heightfields that together hold every sample within ``tol_m``.
+
+    Decimation: the fewest rows (a row on each wheel track where the road has tracks) and the
+    coarsest column spacing (at most HFIELD_MAX_SPACING_M) that keep the triangulated surface
+    within ``tol_m`` of the road's samples; around the obstacle (and HFIELD_OBSTACLE_MARGIN_M
+    beyond it) a fine field at its own spacing. Neighbouring fields share their edge column.
+    Memoised in ``road.cache``.
+    """
+    key = ("hfield_tiles", float(tol_m))
+    if key in road.cache:
+        return road.cache[key]
+    n = road.x_m.size
+    obs = road.obstacle()
+    fine = None
+    if obs is not None:
+        lo = np.searchsorted(road.x_m, obs.start_m - HFIELD_OBSTACLE_MARGIN_M) - 1
+        hi = np.searchsorted(road.x_m, obs.end_m + HFIELD_OBSTACLE_MARGIN_M) + 1
+        fine = (int(max(lo, 0)), int(min(hi, n - 1)))
+    max_stride = max(1, int(HFIELD_MAX_SPACING_M / road.dx_m + 1e-9))
+    strides = [s for s in _STRIDES if s <= max_stride][::-1]
+    best = None
+    for rows in _row_layouts(road):
+        found = None
+        for s in strides:  # coarsest first; a finer one than can beat the best is not tried
+            if best is not None and rows.size * ((n - 1) // s + 1) >= best[0]:
+                break
+            tiles, widened = _coarse_tiles(n, fine, s)
+            if all(_error(road, rows, *t, tol_m) <= tol_m for t in tiles):
+                found = tiles
+                break
+        if found is None:
+            continue
+        if widened is not None:
+            a, b = widened
+            sf = next((f for f in strides if (b - a) % f == 0 and _error(road, rows, a, b, f, tol_m) <= tol_m), None)
+            if sf is None:
+                continue
+            found = sorted([*found, (a, b, sf)])
+        size = rows.size * sum((c1 - c0) // s + 1 for c0, c1, s in found)
+        if best is None or size < best[0]:
+            best = (size, rows, found)
+    if best is None:  # the road's own grid always holds: every row, stride 1
+        best = (0, road.y_m, [(0, n - 1, 1)])
+    _, rows, tiles = best
+    out = []
+    for c0, c1, s in tiles:
+        cols = slice(c0, c1 + 1, s)
+        out.append(HfieldTile(road.x_m[cols].copy(), rows.copy(), _rows_at(road, rows, cols)))
+    road.cache[key] = out
+    return out
 
 
 def save_npz(road: Road, path: Path) -> None:

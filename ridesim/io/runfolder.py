@@ -1,9 +1,9 @@
 """Run folders: what a run writes, in an order that makes a killed run recognisable.
 
 ``start_run`` removes the old summary.json (the folder is not complete until it is
-rewritten) and stale temporary files; ``write_run_data`` writes model.xml, signals.parquet
-and poses.npz; ``finish_run`` writes summary.json last. Plots are drawn by the caller in
-between (ridesim.runs); nothing here plots.
+rewritten) and stale temporary files; ``write_run_data`` writes model.xml (one file: the
+road's heightfields are inline), signals.parquet and poses.npz; ``finish_run`` writes
+summary.json last. Plots are drawn by the caller in between (ridesim.runs); nothing here plots.
 """
 
 from __future__ import annotations
@@ -33,11 +33,12 @@ def start_run(folder: Path) -> Path:
     return folder
 
 
-def write_run_data(folder: Path, result) -> None:
-    """model.xml (always, when a car was built), and signals and poses of a successful run."""
+def write_run_data(folder: Path, result, model_xml: str | None = None) -> None:
+    """model.xml (always, when a car was built: ``model_xml``, the scene with the road, or the
+    simulated car's XML), and signals and poses of a successful run."""
     folder = Path(folder)
     if result.car is not None:
-        write_text_atomic(folder / "model.xml", result.car.xml)
+        write_text_atomic(folder / "model.xml", result.car.xml if model_xml is None else model_xml)
     if result.ok:
         write_signals(folder / "signals.parquet", result.signals)
         if result.poses:

@@ -68,11 +68,11 @@ def test_conclusion_checks():
 
 
 def test_study_quick_end_to_end(tmp_path):
-    """One command runs the whole study at the quick scale and writes study.json, report.md and report.html."""
+    """One command runs the whole study at the quick scale: paper_comparison.json, report.md, report.html."""
     out = tmp_path / "study"
     result = CliRunner().invoke(app, ["study", "--quick", "--jobs", "2", "--out", str(out)])
     assert result.exit_code == 0, result.output
-    record = json.loads((out / "study.json").read_text())
+    record = json.loads((out / "paper_comparison.json").read_text())
     assert record["quick"] and record["optimisation"]["population"] == 20
     assert [c["key"] for c in record["conclusions"]] == list(paper.CONCLUSIONS)
     assert len(record["table3"]) == 12 and all(r["ours_before"] is not None for r in record["table3"])

@@ -1,6 +1,6 @@
 """report.md of a study folder: the paper's values beside ridesim's, and the conclusions.
 
-Written from study.json alone, so it can be rebuilt without simulating.
+Written from paper_comparison.json alone, so it can be rebuilt without simulating.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ Runs, into one folder:
 - ``paper_optimum/``: the paper's optimum factors applied to ridesim's car;
 - ``optimisation/``: NSGA-II at the paper's scale, 100 x 50 (``quick``: 20 x 5), with the
   Pareto pairs of Figs 11-12 and Table 3;
-then ``study.json`` (every comparison and conclusion), ``plots/`` (Figs 8-10), ``report.md``
+then ``paper_comparison.json`` (every comparison and conclusion), ``plots/`` (Figs 8-10), ``report.md``
 and ``report.html``. All runs go through one process pool; a re-run reuses finished runs and
 resumes the optimisation.
 """
@@ -39,6 +39,7 @@ from roads.spec import RoadSpec
 SPEEDS = (30.0, 40.0, 50.0, 60.0)
 FACTORS = (0.5, 1.0, 2.0)
 TYRE_MODELS = ("point", "envelope", "cam", "ring", "rig")  # road-following: the contact sphere is a reference only
+RESULT_FILE = "paper_comparison.json"  # the optimiser's own study.json is its problem record
 SCALE = {False: (100, 50), True: (20, 5)}  # (population, generations): the paper's scale, and --quick
 
 
@@ -114,7 +115,8 @@ def _mechanisms(vehicle: Vehicle, out: Path, by_speed: dict, tyre_rows: dict, ty
     return {
         "speed": (f"With the {tyre_model} tyre the 60 mm bump reaches the wheel as a pulse above 5 mm for "
                   + ", ".join(f"{pulses[v]:.0f} ms at {v:g} km/h" for v in SPEEDS)
-                  + f", shorter than the front wheel-hop period ({1000 / hop:.0f} ms, {hop:.1f} Hz in the 7-DOF model): "
+                  + f", shorter than the front wheel-hop period ({1000 / hop:.0f} ms, {hop:.1f} Hz in the 7-DOF "
+                  "model): "
                   "the wheel takes an impulse whose size falls as the pass gets shorter, so faster passes excite "
                   "the body less, and the study's windows shrink as 1/speed as well."),
         "spring": ("On a pulse this short the response is an impulse response of the body and wheel-hop modes "
@@ -149,7 +151,7 @@ def _summaries(groups: dict[str, list[RunJob]], summaries: list[dict]) -> dict[s
 def run_study(vehicle: Vehicle, out: Path, options: StudyOptions = StudyOptions(),
               progress: Callable[[int, int], None] | None = None,
               report_line: Callable[[str], None] | None = None, command: str | None = None) -> dict:
-    """Run the whole study into ``out``; returns the content of study.json.
+    """Run the whole study into ``out``; returns the content of paper_comparison.json.
 
     ``progress(done, total)`` follows the runs, ``report_line`` receives the optimiser's
     lines and the stages; nothing is printed here.
@@ -184,7 +186,7 @@ def run_study(vehicle: Vehicle, out: Path, options: StudyOptions = StudyOptions(
                                                resume=(opt_dir / "study.json").exists()), opt_dir, progress=say)
         record = _record(vehicle, out, options, results, best, pop, gens, command)
         _plots(out, results, options.units)
-        write_json_atomic(out / "study.json", record)
+        write_json_atomic(out / RESULT_FILE, record)
         write_markdown(out, record)
     return record
 
@@ -259,5 +261,5 @@ def _plots(out: Path, results: dict, units: str) -> None:
 
 
 def read_study(folder: Path) -> dict:
-    """study.json of a study folder (checked)."""
-    return read_json(Path(folder) / "study.json", "ridesim study.json")
+    """paper_comparison.json of a study folder (checked)."""
+    return read_json(Path(folder) / RESULT_FILE, f"ridesim {RESULT_FILE}")

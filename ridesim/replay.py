@@ -63,7 +63,9 @@ def car_meshes(m: mujoco.MjModel) -> dict[str, list]:
     return out
 
 
-def _road_mesh(summary: dict, run_dir: Path):
+def _road_mesh(summary: dict, run_dir: Path, m: mujoco.MjModel):
+    from ridesim.names import BODY
+    from ridesim.params import vehicle_from_dict
     from roads.export import mesh
 
     try:
@@ -71,12 +73,15 @@ def _road_mesh(summary: dict, run_dir: Path):
     except (RoadError, TypeError) as exc:
         raise InputError(f"{run_dir / 'summary.json'}: its road_spec does not rebuild the road ({exc})") from None
     placement = summary["sim"]["placement"]
+    # road x = world x + front_axle_start_m - the model's own front-axle x (0 for the road-following
+    # cars; the contact car is built at its road x), as ridesim.sim.scene places the road
+    start_x = float(m.body(BODY).pos[0] - vehicle_from_dict(summary["vehicle"]).cog_position(0.0)[0])
     s0 = placement["front_axle_start_m"]
     lo = max(0.0, s0 - summary["vehicle"]["body"]["cog_to_front_axle_m"] - summary["vehicle"]["body"]
              ["cog_to_rear_axle_m"] - 2.0)
     hi = min(road.length_m, s0 + summary["speed_kmh"] / 3.6 * placement["t_end_s"] + 2.0)
     keep = (road.x_m >= lo) & (road.x_m <= hi)
-    cropped = Road(road.x_m[keep] - s0, road.y_m, road.z_m[:, keep] - placement.get("road_offset_m", 0.0),
+    cropped = Road(road.x_m[keep] - s0 + start_x, road.y_m, road.z_m[:, keep] - placement.get("road_offset_m", 0.0),
                    road.meta)
     surface = mesh(cropped)
     return surface
@@ -128,7 +133,7 @@ def record_run(run_dir: Path, rrd: Path | None = None, spawn: bool = False, app_
     poses = read_poses(run_dir / "poses.npz", m.nq)
     times, qpos = poses["time_s"], poses["qpos"]
     sig = read_signals(run_dir / "signals.parquet", signal_columns())
-    road_surface = _road_mesh(summary, run_dir)
+    road_surface = _road_mesh(summary, run_dir, m)
     rec = rr.RecordingStream(app_id, recording_id=f"{run_dir.parent.name}/{run_dir.name}")
     if spawn:
         rec.spawn()

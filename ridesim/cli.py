@@ -6,6 +6,7 @@ Exit status: 0 success, 1 the run itself failed (summary says why), 2 bad input.
 from __future__ import annotations
 
 import logging
+import shlex
 import sys
 from functools import wraps
 from pathlib import Path
@@ -55,6 +56,21 @@ def _vehicle(vehicle: str, overrides: list[str] | None, scale: list[str] | None,
     return load_vehicle(vehicle, overrides or [], parse_scale(scale), tyre_file=str(tyre_file) if tyre_file else None)
 
 
+CourseOpt = typer.Option("bump", "--course", help="bump, random or flat")
+ClassOpt = typer.Option(None, "--iso-class", help="ISO 8608 class A-H (bump: A, random: C)")
+LengthOpt = typer.Option(None, "--length", help="course length, m")
+SeedOpt = typer.Option(1, "--seed", help="random-phase seed")
+BumpOpt = typer.Option(None, "--bump", help="trapezoid, triangle, half_sine, cleat, pothole")
+BumpHOpt = typer.Option(None, "--bump-height", help="obstacle height (pothole: depth), m")
+BumpBaseOpt = typer.Option(None, "--bump-base", help="obstacle length along the road, m")
+BumpTopOpt = typer.Option(None, "--bump-top", help="trapezoid flat-top length, m")
+DxOpt = typer.Option(None, "--dx", help="grid spacing along the road, m")
+SpeedOpt = typer.Option(30.0, "--speed", help="speed, km/h")
+TyreOpt = typer.Option("cam", "--tyre-model",
+                       help="point, envelope, cam (default), ring, rig or contact; follower = the default (old name)")
+DtOpt = typer.Option(0.001, "--timestep", help="integration step, s")
+
+
 @app.command()
 @guarded
 def model(
@@ -62,15 +78,37 @@ def model(
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
     tyre: Path | None = TirOpt,
+    speed: float = SpeedOpt,
+    course: str = CourseOpt,
+    iso_class: str | None = ClassOpt,
+    length: float | None = LengthOpt,
+    seed: int = SeedOpt,
+    bump: str | None = BumpOpt,
+    bump_height: float | None = BumpHOpt,
+    bump_base: float | None = BumpBaseOpt,
+    bump_top: float | None = BumpTopOpt,
+    dx: float | None = DxOpt,
+    tyre_model: str = TyreOpt,
+    timestep: float = DtOpt,
+    with_road: bool = typer.Option(True, "--road/--no-road", help="the car placed as a run with these road, "
+                                   "speed and tyre options starts, with the road as visual heightfields "
+                                   "(default: the bump course at 30 km/h); --no-road: the car alone"),
     out: Path = typer.Option(..., "--out", help="output folder"),
 ):
-    """Render and check the MJCF car; write model.xml and vehicle.json."""
+    """Render and check the MJCF car; write model.xml (the car on its road) and vehicle.json."""
     from ridesim.io.atomic import write_json_atomic, write_text_atomic
     from ridesim.model.build import build_car
+    from ridesim.sim.scene import start_scene
 
-    car = build_car(_vehicle(vehicle, set_, scale, tyre))
+    v = _vehicle(vehicle, set_, scale, tyre)
+    if with_road:
+        spec = _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx)
+        car, xml = start_scene(v, spec.build(), _config(speed, tyre_model, timestep))
+    else:
+        car = build_car(v, timestep_s=timestep)
+        xml = car.xml
     out.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / "model.xml", car.xml)
+    write_text_atomic(out / "model.xml", xml)
     report = {"vehicle": car.vehicle.model_dump(mode="json"), **car.info}
     write_json_atomic(out / "vehicle.json", report)
     m = car.model
@@ -82,18 +120,9 @@ def model(
         typer.echo(f"  {axle} ({a['suspension']}): wheel rate {a['wheel_rate_n_per_m']:.0f} N/m (ratio "
                    f"{a['spring_ratio']:.3f}), wheel damping {a['wheel_damping_n_s_per_m']:.0f} "
                    f"N s/m, static loads {loads}")
+    if with_road:
+        typer.echo(f"  on the {course} course as a {speed:g} km/h {tyre_model} run starts (road: visual heightfields)")
     typer.echo(f"wrote {out / 'model.xml'} and {out / 'vehicle.json'}")
-
-
-CourseOpt = typer.Option("bump", "--course", help="bump, random or flat")
-ClassOpt = typer.Option(None, "--iso-class", help="ISO 8608 class A-H (bump: A, random: C)")
-LengthOpt = typer.Option(None, "--length", help="course length, m")
-SeedOpt = typer.Option(1, "--seed", help="random-phase seed")
-BumpOpt = typer.Option(None, "--bump", help="trapezoid, triangle, half_sine, cleat, pothole")
-BumpHOpt = typer.Option(None, "--bump-height", help="obstacle height (pothole: depth), m")
-BumpBaseOpt = typer.Option(None, "--bump-base", help="obstacle length along the road, m")
-BumpTopOpt = typer.Option(None, "--bump-top", help="trapezoid flat-top length, m")
-DxOpt = typer.Option(None, "--dx", help="grid spacing along the road, m")
 
 
 @app.command()
@@ -128,12 +157,54 @@ def road(
                f"dx {r.dx_m * 1000:.1f} mm, class {r.meta['iso_class']}, written to {out}")
 
 
-SpeedOpt = typer.Option(30.0, "--speed", help="speed, km/h")
-TyreOpt = typer.Option("cam", "--tyre-model",
-                       help="point, envelope, cam (default), ring, rig or contact; follower = the default (old name)")
-DtOpt = typer.Option(0.001, "--timestep", help="integration step, s")
 RateOpt = typer.Option(1000.0, "--output-rate", help="output sample rate, Hz (>= 1000 for Wk to 63 Hz)")
 PlotsOpt = typer.Option(True, "--plots/--no-plots", help="write plots/*.png")
+ReportOpt = typer.Option(True, "--report/--no-report", help="write report.html at the end (see ridesim report)")
+
+
+def _command_argv(ctx: typer.Context) -> list[str]:
+    """The running command's arguments as given on its command line (options left at their
+    defaults omitted), rebuilt from the parsed parameters in the command's order: exact under
+    the console script, ``python -m ridesim`` and test runners alike."""
+    argv = [ctx.info_name or ""]
+    for param in ctx.command.params:
+        source = ctx.get_parameter_source(param.name)
+        if source is None or source.name != "COMMANDLINE":
+            continue
+        value = ctx.params[param.name]
+        values = list(value) if isinstance(value, (list, tuple)) else [value]
+        if param.param_type_name == "argument":
+            argv += [str(v) for v in values]
+        elif getattr(param, "is_flag", False) and isinstance(value, bool):
+            if value or param.secondary_opts:
+                argv.append(param.opts[0] if value else param.secondary_opts[0])
+        else:
+            for v in values:
+                argv += [param.opts[0], str(v)]
+    return argv
+
+
+def _write_report(out: Path) -> Path | None:
+    """Write out/report.html; a folder the report cannot read is reported on stderr, not fatal
+    (the results are written; ``ridesim report DIR`` can be re-run)."""
+    from ridesim.report import write_report
+
+    try:
+        path = write_report(out)
+    except InputError as exc:
+        typer.echo(f"warning: report.html not written: {exc}", err=True)
+        return None
+    typer.echo(f"wrote {path}")
+    return path
+
+
+def _finish(ctx: typer.Context, out: Path, report: bool) -> None:
+    """Record the command line in out/command.json and, unless --no-report, write report.html."""
+    from ridesim.report.command import record_command
+
+    record_command(out, _command_argv(ctx))
+    if report:
+        _write_report(out)
 
 
 def _road_spec(course, iso_class, length, seed, bump, bump_height, bump_base, bump_top, dx):
@@ -154,6 +225,7 @@ def _config(speed, tyre_model, timestep, output_rate=1000.0):
 @app.command()
 @guarded
 def run(
+    ctx: typer.Context,
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
@@ -172,6 +244,7 @@ def run(
     timestep: float = DtOpt,
     output_rate: float = RateOpt,
     plots: bool = PlotsOpt,
+    report: bool = ReportOpt,
     rerun: bool = typer.Option(False, "--rerun", help="also write replay.rrd (rerun recording)"),
     from_summary: Path | None = typer.Option(None, "--from", help="rerun exactly the run of this summary.json "
                                              "(vehicle, road and settings options are then ignored)"),
@@ -191,6 +264,7 @@ def run(
     out.mkdir(parents=True, exist_ok=True)
     with folder_lock(out):
         summary = execute(job)
+        _finish(ctx, out, report)
     if not summary["ok"]:
         raise RunFailed(f"run failed: {summary['error']} (summary in {out / 'summary.json'})")
     obj = summary["objectives"]
@@ -244,6 +318,7 @@ class _progress_bar:
 @app.command()
 @guarded
 def sweep(
+    ctx: typer.Context,
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
@@ -265,6 +340,7 @@ def sweep(
     jobs: int | None = typer.Option(None, "--jobs", help="parallel processes (default: cores)"),
     units: str = typer.Option("m/s2", "--units", help="accelerations in the plots: m/s2 or g (the study's)"),
     all_metrics: bool = typer.Option(False, "--all-metrics", help="also one plot per metric in plots/metrics/"),
+    report: bool = ReportOpt,
     out: Path = typer.Option(Path("runs/sweep"), "--out", help="sweep folder"),
 ):
     """Speed sweep (the main job) or, with --vary, a design-variable sweep at one speed."""
@@ -291,6 +367,7 @@ def sweep(
                        f"f9 {o['f9']:.3f} f10 {o['f10']:.3f} f11 {1000 * o['f11']:.1f} mm f12 "
                        f"{1000 * o['f12']:.1f} mm")
     typer.echo(f"wrote {out / 'sweep.csv'} and {out / 'plots'}")
+    _finish(ctx, out, report)
     if failed:
         raise RunFailed("; ".join(f"{label}: {err}" for label, err in failed))
 
@@ -343,6 +420,7 @@ def linear(
 @app.command()
 @guarded
 def optimize(
+    ctx: typer.Context,
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     scale: list[str] | None = ScaleOpt,
@@ -368,6 +446,7 @@ def optimize(
     bump_height: float | None = BumpHOpt,
     tyre_model: str = TyreOpt,
     timestep: float = DtOpt,
+    report: bool = ReportOpt,
     out: Path = typer.Option(..., "--out", help="optimisation folder"),
 ):
     """Many-objective suspension optimisation (NSGA-II by default), locally or on Dask."""
@@ -384,6 +463,7 @@ def optimize(
     settings = Settings(pop, gens, algorithm, seed, workers, scheduler, resume,
                         tuple(_floats(weights, "--weights")) if weights else None)
     summary = run_optimization(spec, settings, out, progress=lambda line: typer.echo(line, err=True))
+    _finish(ctx, out, report)
     best = summary["best"]
     if best is None:
         raise RunFailed("no feasible design found (see best.json)")
@@ -391,6 +471,47 @@ def optimize(
     typer.echo("change vs baseline: " + ", ".join(f"{k} {v:+.1f} %" for k, v in best["change_percent"].items()))
     typer.echo(f"{'dominates' if best['dominates_baseline'] else 'trades off against'} the baseline; "
                f"{summary['feasible_pareto_size']} feasible Pareto designs; wrote {out}")
+
+
+@app.command()
+@guarded
+def study(
+    vehicle: str = VehicleOpt,
+    set_: list[str] | None = SetOpt,
+    tyre: Path | None = TirOpt,
+    tyre_model: str = TyreOpt,
+    quick: bool = typer.Option(False, "--quick", help="optimisation 20 x 5 instead of the paper's 100 x 50"),
+    jobs: int | None = typer.Option(None, "--jobs", help="parallel processes (default: cores)"),
+    seed: int = typer.Option(1, "--seed", help="the optimiser's random seed"),
+    no_report: bool = typer.Option(False, "--no-report", help="skip report.html"),
+    out: Path = typer.Option(..., "--out", help="study folder"),
+):
+    """The paper reproduced: speed sweep, one-at-a-time factors, running RMS, optimisation, Table 3."""
+    from ridesim.study import StudyOptions, run_study
+
+    v = _vehicle(vehicle, set_, None, tyre)
+    options = StudyOptions(tyre_model=tyre_model, quick=quick, jobs=jobs, seed=seed)
+    with _progress_bar("study runs") as progress:
+        record = run_study(v, out, options, progress=progress, report_line=lambda line: typer.echo(line, err=True),
+                           command=shlex.join(["ridesim", *sys.argv[1:]]))
+    for c in record["conclusions"]:
+        verdict = "reproduced" if c["reproduced"] else "not reproduced"
+        typer.echo(f"{verdict:>15s} ({c['holds']:2d}/{c['of']:2d}): {c['statement']}")
+    if not no_report:
+        _write_report(out)
+    written = [out / "paper_comparison.json", out / "report.md"] + ([] if no_report else [out / "report.html"])
+    typer.echo("wrote " + ", ".join(map(str, written)))
+
+
+@app.command("report")
+@guarded
+def report_cmd(
+    folder: Path = typer.Argument(..., help="a run, sweep or optimisation folder"),
+):
+    """HTML report of a result folder: report.html beside its plots/ (exit 2 naming a missing file)."""
+    from ridesim.report import write_report
+
+    typer.echo(f"wrote {write_report(folder)}")
 
 
 @app.command()

@@ -11,6 +11,10 @@ with both windows placed from the bump position, the speed and the wheelbase:
     before: the window that ends when the front tyre first feels the bump;
     passing: every window starting from then minus one window length up to the moment
              the rear tyre has left the bump.
+
+ISO 2631-1 reading (``iso2631_reading``): the Annex C comfort reaction of a_w (its bands
+overlap as printed; a value in an overlap gets both labels) and clause 6.3's rule for when the
+basic method (a_w) is not enough: crest factor > 9, MTVV / a_w > 1.5 or VDV / (a_w T^0.25) > 1.75.
 """
 
 from __future__ import annotations
@@ -124,6 +128,93 @@ def vdv(a_w, fs_hz: float) -> float:
 def crest_factor(a_w) -> float:
     """Crest factor: peak over RMS of a weighted signal (ISO 2631-1 6.2.1)."""
     return float(np.max(np.abs(a_w)) / rms(a_w))
+
+
+# ISO 2631-1:1997 Annex C (C.2.3), comfort reactions to vibration in public transport, overall
+# vibration total value a_w in m/s^2; the bands overlap as printed: (lower, upper, reaction),
+# None = open. A value belongs to every band whose printed range holds it: the first band is
+# "less than 0.315", the last "greater than 2", the others "lower to upper" with both edges
+# included (so 0.63 is "a little" and "fairly uncomfortable", 2.0 "very uncomfortable" only).
+COMFORT_BANDS: tuple[tuple[float | None, float | None, str], ...] = (
+    (None, 0.315, "not uncomfortable"),
+    (0.315, 0.63, "a little uncomfortable"),
+    (0.5, 1.0, "fairly uncomfortable"),
+    (0.8, 1.6, "uncomfortable"),
+    (1.25, 2.5, "very uncomfortable"),
+    (2.0, None, "extremely uncomfortable"),
+)
+CREST_FACTOR_LIMIT = 9.0  # ISO 2631-1 6.2.1: the basic method (a_w) holds up to crest factor 9
+MTVV_RATIO_LIMIT = 1.5  # ISO 2631-1 6.3.3 (eq 9): MTVV / a_w above this calls for the additional methods
+VDV_RATIO_LIMIT = 1.75  # ISO 2631-1 6.3.3 (eq 10): VDV / (a_w T^0.25) above this likewise
+BASIC_METHOD = "basic"
+ADDITIONAL_METHOD = "additional (MTVV/VDV)"
+
+
+def comfort_labels(a_w: float) -> tuple[str, ...]:
+    """The ISO 2631-1 Annex C comfort reactions of an overall weighted acceleration a_w (m/s^2).
+
+    One label inside a single band, two where the printed bands overlap (0.5-0.63, 0.8-1,
+    1.25-1.6, 2-2.5 m/s^2), in increasing order; edges as described at ``COMFORT_BANDS``.
+    """
+    a_w = float(a_w)
+    if not np.isfinite(a_w) or a_w < 0:
+        raise ValueError(f"a_w = {a_w}: an overall weighted acceleration is finite and >= 0")
+    out = []
+    for lo, hi, label in COMFORT_BANDS:
+        if lo is None:
+            inside = a_w < hi
+        elif hi is None:
+            inside = a_w > lo
+        else:
+            inside = lo <= a_w <= hi
+        if inside:
+            out.append(label)
+    return tuple(out)
+
+
+def comfort_band(a_w: float) -> str:
+    """The comfort reaction as one string: the label, or both labels of an overlap joined by
+    " / " (e.g. "a little uncomfortable / fairly uncomfortable" for 0.55 m/s^2)."""
+    return " / ".join(comfort_labels(a_w))
+
+
+def iso2631_reading(a_w: float, crest: float, mtvv_value: float, vdv_value: float,
+                    duration_s: float) -> dict:
+    """The ISO 2631-1:1997 reading of one measuring point from its evaluation quantities.
+
+    Args:
+        a_w: overall frequency-weighted r.m.s. acceleration, m/s^2 (ridesim: the Wk-weighted
+            vertical value; only the z axis is simulated, so no multi-axis sum).
+        crest: crest factor, peak |a_w(t)| / a_w (6.2.1).
+        mtvv_value: maximum transient vibration value, m/s^2 (1 s running r.m.s., 6.3.1).
+        vdv_value: vibration dose value, m/s^1.75 (6.3.2).
+        duration_s: measurement duration T, s.
+
+    Returns:
+        ``a_w``, ``comfort_band`` (see ``comfort_band``), ``comfort_labels``, ``crest_factor``,
+        ``basic_method_valid`` (crest factor <= 9), ``mtvv``, ``mtvv_ratio`` (MTVV / a_w),
+        ``vdv``, ``vdv_ratio`` (VDV / (a_w T^0.25)), ``duration_s``, ``exceeded`` (the criteria
+        of 6.3 that are exceeded: "crest_factor", "mtvv_ratio", "vdv_ratio") and ``method``:
+        "basic" when none is exceeded, else "additional (MTVV/VDV)" (clause 6.3: the running
+        r.m.s./MTVV and VDV are to be reported beside a_w).
+    """
+    a_w, crest, duration_s = float(a_w), float(crest), float(duration_s)
+    if not (a_w > 0 and np.isfinite(a_w)):
+        raise ValueError(f"a_w = {a_w}: the ratios of 6.3 need a finite a_w > 0")
+    if not (duration_s > 0 and np.isfinite(duration_s)):
+        raise ValueError(f"duration_s = {duration_s}: must be finite and > 0")
+    mtvv_ratio = float(mtvv_value) / a_w
+    vdv_ratio = float(vdv_value) / (a_w * duration_s**0.25)
+    exceeded = [name for name, value, limit in (("crest_factor", crest, CREST_FACTOR_LIMIT),
+                                                ("mtvv_ratio", mtvv_ratio, MTVV_RATIO_LIMIT),
+                                                ("vdv_ratio", vdv_ratio, VDV_RATIO_LIMIT)) if value > limit]
+    return {
+        "a_w": a_w, "comfort_band": comfort_band(a_w), "comfort_labels": list(comfort_labels(a_w)),
+        "crest_factor": crest, "basic_method_valid": crest <= CREST_FACTOR_LIMIT,
+        "mtvv": float(mtvv_value), "mtvv_ratio": mtvv_ratio,
+        "vdv": float(vdv_value), "vdv_ratio": vdv_ratio, "duration_s": duration_s,
+        "exceeded": exceeded, "method": ADDITIONAL_METHOD if exceeded else BASIC_METHOD,
+    }
 
 
 def psd(a, fs_hz: float, seconds_per_segment: float = 2.0) -> tuple[np.ndarray, np.ndarray]:

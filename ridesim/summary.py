@@ -75,7 +75,7 @@ def build_summary(result: SimResult, vehicle: Vehicle, road: Road, cfg: SimConfi
                 "wall_time_s": result.wall_time_s, "build_time_s": result.build_time_s,
                 "steps": result.steps, "output_rate_hz": result.fs_hz, "config": config,
                 "placement": result.placement},
-        "points": None, "axles": None, "objectives": None, "constraints": None,
+        "points": None, "axles": None, "objectives": None, "constraints": None, "iso2631": None,
     }
     if not result.ok:
         return out
@@ -91,11 +91,20 @@ def build_summary(result: SimResult, vehicle: Vehicle, road: Road, cfg: SimConfi
         axles[a]["static_load_n"] = float(np.mean([result.static_loads_n[c] for c in cs]))
     windows = comfort.study_windows_s(vehicle.wheelbase_m, cfg.speed_kmh)
     out.update(points=points, axles=axles, windows_s={"local": windows[0], "global": windows[1]},
-               constraints=comfort.travel_constraints(axles))
+               constraints=comfort.travel_constraints(axles),
+               iso2631=iso2631_points(points, len(sig["time_s"]) / fs))
     out["objectives"] = comfort.objectives(points, axles) if result.timing else None
     if result.timing:
         out["bump_timing_s"] = asdict(result.timing)
     return out
+
+
+def iso2631_points(points: dict, duration_s: float) -> dict[str, dict]:
+    """The ``iso2631`` block of summary.json: per measuring point the ISO 2631-1 reading
+    (comfort.iso2631_reading) from the point's metrics. a_w is the point's Wk-weighted vertical
+    r.m.s. (only the z axis is simulated, so there is no multi-axis sum); T is the record length."""
+    return {p: comfort.iso2631_reading(m["rms"], m["crest_factor"], m["mtvv"], m["vdv"], duration_s)
+            for p, m in points.items()}
 
 
 def flat_metrics(summary: dict) -> dict[str, float | None]:

@@ -39,6 +39,22 @@ def read_json(path: Path, what: str, required: tuple[str, ...] = ()) -> dict[str
     return data
 
 
+def read_json_list(path: Path, what: str, item_keys: tuple[str, ...] = ()) -> list[dict[str, Any]]:
+    """A JSON array of objects (history.json), each with the given keys."""
+    path = _exists(path, what)
+    try:
+        data = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path}: not a valid {what} (truncated or corrupted JSON: {exc})") from None
+    if not isinstance(data, list) or not all(isinstance(item, dict) for item in data):
+        raise InputError(f"{path}: not a {what} (expected a JSON array of objects)")
+    for i, item in enumerate(data):
+        missing = [k for k in item_keys if k not in item]
+        if missing:
+            raise InputError(f"{path}: not a {what} (entry {i} misses keys {missing})")
+    return data
+
+
 SUMMARY_KEYS = ("ok", "speed_kmh", "vehicle", "road", "sim")
 
 
@@ -122,3 +138,29 @@ def read_model(path: Path):
     except (UnicodeDecodeError, ValueError) as exc:
         first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"{path}: not a valid MuJoCo model ({first})") from None
+
+
+def read_csv(path: Path, what: str, required: tuple[str, ...] = ()) -> list[dict[str, str]]:
+    """A CSV table written by ridesim (sweep.csv, pareto.csv, comparison.csv) as rows of
+    strings, with the given columns in its header and every row as long as the header."""
+    import csv
+    import io
+
+    path = _exists(path, what)
+    try:
+        text = path.read_bytes().decode("utf-8")
+        reader = csv.reader(io.StringIO(text, newline=""))
+        rows = list(reader)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{path}: not a valid {what} (truncated or corrupted CSV: {exc})") from None
+    if not rows or not rows[0]:
+        raise InputError(f"{path}: not a {what} (empty)")
+    header = rows[0]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(f"{path}: not a {what} (missing columns {missing[:4]})")
+    bad = [i + 2 for i, row in enumerate(rows[1:]) if len(row) != len(header)]
+    if bad:
+        raise InputError(f"{path}: not a valid {what} (line {bad[0]} has another number of fields than the "
+                         "header: truncated or corrupted)")
+    return [dict(zip(header, row)) for row in rows[1:]]

@@ -1,0 +1,59 @@
+"""A report opened in a real browser (headless chromium over the DevTools Protocol,
+tests/helpers/cdp.py): no console error, no JS exception, no request off the machine, every
+image decoded. A full-page screenshot of each page is saved to tests/artifacts/ (ignored by git):
+report_run.png, report_sweep.png. Skips where chromium is not on PATH."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from helpers.cdp import Browser, find_chromium
+from helpers.report_folders import result_folder
+
+from ridesim.report import REPORT_FILE, write_report
+
+ARTIFACTS = Path(__file__).resolve().parent / "artifacts"
+
+pytestmark = pytest.mark.browser
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    path = find_chromium()
+    if path is None:
+        pytest.skip("chromium not installed: apt-get install chromium")
+    pytest.importorskip("websockets", reason="websockets not installed: pip install '.[test]'")
+    return path
+
+
+@pytest.mark.parametrize("kind", ["run", "sweep"])
+def test_report_opens_cleanly_in_chromium(kind, chromium, tmp_path_factory, tmp_path):
+    folder = result_folder(tmp_path_factory, kind)
+    page_path = write_report(folder)
+    assert page_path == folder / REPORT_FILE
+    with Browser(chromium, tmp_path / "profile") as browser:
+        page = browser.open(page_path.as_uri())
+    ARTIFACTS.mkdir(exist_ok=True)
+    shot = ARTIFACTS / f"report_{kind}.png"
+    shot.write_bytes(page.screenshot_png)
+    print(f"screenshot: {shot}")
+    assert page.screenshot_png[:8] == b"\x89PNG\r\n\x1a\n" and len(page.screenshot_png) > 10_000
+    assert page.console_errors == [] and page.exceptions == []
+    assert page.remote_requests == []
+    assert page.images, "the report shows no figure"
+    undecoded = [i["src"] for i in page.images if not i["complete"] or i["naturalWidth"] == 0]
+    assert undecoded == []
+    assert page.title.startswith({"run": "Run:", "sweep": "Sweep over speed"}[kind])
+
+
+def test_a_broken_image_would_be_caught(chromium, tmp_path):
+    """The check itself: a page with an image that does not decode fails it."""
+    (tmp_path / "bad.png").write_bytes(b"\x89PNG\r\n\x1a\nnot really")
+    (tmp_path / "page.html").write_text('<!DOCTYPE html><title>t</title><img src="bad.png"><img src="missing.png">'
+                                        "<script>console.error('boom'); undefined_function();</script>")
+    with Browser(chromium, tmp_path / "profile") as browser:
+        page = browser.open((tmp_path / "page.html").as_uri())
+    assert [i["naturalWidth"] for i in page.images] == [0, 0]
+    assert any("boom" in e for e in page.console_errors)
+    assert any("undefined_function" in e for e in page.exceptions)

@@ -12,6 +12,15 @@ from typing import Any
 from ridesim.errors import InputError
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _umask()  # read once, at import: os.umask is process-wide, not safe to toggle in threads
+
+
 def _atomic(path: Path, write: Callable[[Path], None]) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -20,6 +29,8 @@ def _atomic(path: Path, write: Callable[[Path], None]) -> None:
     os.close(fd)
     try:
         write(Path(tmp))
+        # mkstemp makes the file 0600; give it the mode a plain open() would (reports are shared)
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)  # atomic on POSIX within one file system
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

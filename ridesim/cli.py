@@ -185,17 +185,23 @@ def _command_argv(ctx: typer.Context) -> list[str]:
 
 
 def _write_report(out: Path) -> Path | None:
-    """Write out/report.html; a folder the report cannot read is reported on stderr, not fatal
-    (the results are written; ``ridesim report DIR`` can be re-run)."""
-    from ridesim.report import write_report
+    """Write out/report.html (and those of its parts, for a study); a folder the report cannot
+    read is reported on stderr, not fatal (the results are written; ``ridesim report DIR`` can
+    be re-run)."""
+    from ridesim.report import write_tree
 
     try:
-        path = write_report(out)
+        outcomes = write_tree(out)
     except InputError as exc:
         typer.echo(f"warning: report.html not written: {exc}", err=True)
         return None
-    typer.echo(f"wrote {path}")
-    return path
+    for o in outcomes:
+        if not o.ok:
+            typer.echo(f"warning: {o.folder / 'report.html'} not written: {o.error}", err=True)
+    main = outcomes[-1]
+    if main.ok:
+        typer.echo(f"wrote {main.path}" + (f" and {len(outcomes) - 1} part reports" if len(outcomes) > 1 else ""))
+    return main.path
 
 
 def _finish(ctx: typer.Context, out: Path, report: bool) -> None:
@@ -417,6 +423,15 @@ def linear(
         typer.echo(f"  {pt:16s} Wk RMS {result['rms'][pt + '_az_wk']:.3f} m/s^2")
 
 
+def _optimize_progress(event) -> None:
+    """The optimiser's progress as lines on stderr, none wider than 80 columns (a stage line is
+    formatted to fit: ridesim.optimize.driver.Progress; a note is wrapped)."""
+    import textwrap
+
+    for line in textwrap.wrap(str(event), 80) or [""]:
+        typer.echo(line, err=True)
+
+
 @app.command()
 @guarded
 def optimize(
@@ -438,6 +453,8 @@ def optimize(
     objectives: str = typer.Option(",".join(f"f{i}" for i in range(1, 13)), "--objectives",
                                    help="objective subset, e.g. f1,f2,f9,f10"),
     weights: str | None = typer.Option(None, "--weights", help="pseudo-weights for the compromise (one per objective)"),
+    screen: str = typer.Option("none", "--screen", help="linear: seed the multibody NSGA-II with NSGA-II on the "
+                               "7-DOF linear model (only multibody evaluations are results); none: off"),
     speed: float = typer.Option(30.0, "--speed", help="speed, km/h (study: 30)"),
     course: str = CourseOpt,
     iso_class: str | None = ClassOpt,
@@ -461,8 +478,12 @@ def optimize(
                      tuple(v.strip() for v in variables.split(",") if v.strip()), lo, hi,
                      tuple(o.strip() for o in objectives.split(",") if o.strip()))
     settings = Settings(pop, gens, algorithm, seed, workers, scheduler, resume,
-                        tuple(_floats(weights, "--weights")) if weights else None)
-    summary = run_optimization(spec, settings, out, progress=lambda line: typer.echo(line, err=True))
+                        tuple(_floats(weights, "--weights")) if weights else None, screen)
+    summary = run_optimization(spec, settings, out, progress=_optimize_progress)
+    hv = summary["indicator"]
+    if hv["hypervolume"] is not None:
+        typer.echo(f"hypervolume {hv['hypervolume']:.4g} +- {hv['standard_error']:.2g} ({hv['points']} feasible "
+                   f"Pareto designs inside {hv['reference']} x the baseline)")
     _finish(ctx, out, report)
     best = summary["best"]
     if best is None:
@@ -476,6 +497,7 @@ def optimize(
 @app.command()
 @guarded
 def study(
+    ctx: typer.Context,
     vehicle: str = VehicleOpt,
     set_: list[str] | None = SetOpt,
     tyre: Path | None = TirOpt,
@@ -483,7 +505,7 @@ def study(
     quick: bool = typer.Option(False, "--quick", help="optimisation 20 x 5 instead of the paper's 100 x 50"),
     jobs: int | None = typer.Option(None, "--jobs", help="parallel processes (default: cores)"),
     seed: int = typer.Option(1, "--seed", help="the optimiser's random seed"),
-    no_report: bool = typer.Option(False, "--no-report", help="skip report.html"),
+    report: bool = ReportOpt,
     out: Path = typer.Option(..., "--out", help="study folder"),
 ):
     """The paper reproduced: speed sweep, one-at-a-time factors, running RMS, optimisation, Table 3."""
@@ -493,25 +515,32 @@ def study(
     options = StudyOptions(tyre_model=tyre_model, quick=quick, jobs=jobs, seed=seed)
     with _progress_bar("study runs") as progress:
         record = run_study(v, out, options, progress=progress, report_line=lambda line: typer.echo(line, err=True),
-                           command=shlex.join(["ridesim", *sys.argv[1:]]))
+                           command=shlex.join(["ridesim", *_command_argv(ctx)]))
     for c in record["conclusions"]:
         verdict = "reproduced" if c["reproduced"] else "not reproduced"
         typer.echo(f"{verdict:>15s} ({c['holds']:2d}/{c['of']:2d}): {c['statement']}")
-    if not no_report:
-        _write_report(out)
-    written = [out / "paper_comparison.json", out / "report.md"] + ([] if no_report else [out / "report.html"])
-    typer.echo("wrote " + ", ".join(map(str, written)))
+    typer.echo(f"wrote {out / 'paper_comparison.json'} and {out / 'report.md'}")
+    _finish(ctx, out, report)
 
 
 @app.command("report")
 @guarded
 def report_cmd(
-    folder: Path = typer.Argument(..., help="a run, sweep or optimisation folder"),
+    folder: Path = typer.Argument(..., help="a run, sweep, optimisation or study folder"),
 ):
-    """HTML report of a result folder: report.html beside its plots/ (exit 2 naming a missing file)."""
-    from ridesim.report import write_report
+    """HTML report of a result folder: report.html beside its plots/ (exit 2 naming a missing file).
 
-    typer.echo(f"wrote {write_report(folder)}")
+    A study folder also gets the reports of its parts; a part that cannot be read is named and
+    the others are still written."""
+    from ridesim.report import write_tree
+
+    outcomes = write_tree(folder)
+    for o in outcomes:
+        if o.ok:
+            typer.echo(f"wrote {o.path}")
+    errors = [o.error for o in outcomes if not o.ok]
+    if errors:
+        raise InputError("; ".join(errors))
 
 
 @app.command()

@@ -1,6 +1,7 @@
 """ridesim study: the paper's table read as documented, conclusions checked, one command end to end."""
 
 import json
+import shutil
 
 import pytest
 from typer.testing import CliRunner
@@ -67,11 +68,17 @@ def test_conclusion_checks():
     assert all(not c["reproduced"] for c in compare.optimum_checks(None))
 
 
-def test_study_quick_end_to_end(tmp_path):
-    """One command runs the whole study at the quick scale: paper_comparison.json, report.md, report.html."""
-    out = tmp_path / "study"
+@pytest.fixture(scope="module")
+def quick_study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "study"
     result = CliRunner().invoke(app, ["study", "--quick", "--jobs", "2", "--out", str(out)])
     assert result.exit_code == 0, result.output
+    return out
+
+
+def test_study_quick_end_to_end(quick_study):
+    """One command runs the whole study at the quick scale: paper_comparison.json, report.md, report.html."""
+    out = quick_study
     record = json.loads((out / "paper_comparison.json").read_text())
     assert record["quick"] and record["optimisation"]["population"] == 20
     assert [c["key"] for c in record["conclusions"]] == list(paper.CONCLUSIONS)
@@ -82,5 +89,24 @@ def test_study_quick_end_to_end(tmp_path):
     assert "not a printed fact" in md and "f (g)" in md
     assert (out / "plots" / "factors_rear_seat_rail.png").stat().st_size > 10_000
     assert (out / "plots" / "running_rms_30kmh.png").stat().st_size > 10_000
-    assert (out / "report.html").exists()
-    assert (out / "optimisation" / "best.json").exists() and (out / "speeds" / "sweep.csv").exists()
+    html = (out / "report.html").read_text()
+    assert "reproduced" in html and "Table 3 side by side" in html and 'href="optimisation/report.html"' in html
+    for part in ("speeds", "optimisation", "paper_optimum", "factors/rear_damper", "tyre_models/point"):
+        assert (out / part / "report.html").exists(), part
+    command = json.loads((out / "command.json").read_text())
+    assert command["argv"][:2] == ["study", "--quick"]
+
+
+def test_study_report_names_a_missing_file_and_renders_the_rest(quick_study, tmp_path):
+    """A study that lost one run's summary.json: exit 2 naming it; the other parts' reports are written."""
+    out = tmp_path / "copy"
+    shutil.copytree(quick_study, out)
+    (out / "speeds" / "v040.0kmh" / "summary.json").unlink()
+    for html in out.rglob("report.html"):
+        html.unlink()
+    result = CliRunner().invoke(app, ["report", str(out)])
+    assert result.exit_code == 2
+    assert "v040.0kmh/summary.json" in result.output and "Traceback" not in result.output
+    assert (out / "optimisation" / "report.html").exists()
+    assert (out / "factors" / "front_spring" / "report.html").exists()
+    assert not (out / "report.html").exists() and not (out / "speeds" / "report.html").exists()

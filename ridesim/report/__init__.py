@@ -16,8 +16,9 @@ from ridesim.report.build import (
     sub_reports,
     write_report,
     write_reports,
+    write_tree,
 )
 from ridesim.report.registry import ReportKind, detect, registered_kinds
 
 __all__ = ["REPORT_FILE", "ReportKind", "ReportOutcome", "SubReport", "build_context", "detect", "registered_kinds",
-           "render_report", "sub_reports", "write_report", "write_reports"]
+           "render_report", "sub_reports", "write_report", "write_reports", "write_tree"]

@@ -107,3 +107,16 @@ def sub_reports(folders: list[Path]) -> list[SubReport]:
         except InputError as exc:
             out.append(SubReport(folder, None, None, str(exc)))
     return out
+
+
+def write_tree(folder: Path) -> list[ReportOutcome]:
+    """The report of a folder and, first, of each of its parts (a study's sweeps, runs and
+    optimisation): every report that can be written is; each failure is in its outcome."""
+    folder = Path(folder)
+    kind = detect(folder)  # not a result folder at all: InputError
+    outcomes = write_reports(kind.parts(folder)) if kind.parts else []
+    try:
+        outcomes.append(ReportOutcome(folder, write_report(folder, kind), None))
+    except InputError as exc:
+        outcomes.append(ReportOutcome(folder, None, str(exc)))
+    return outcomes

@@ -30,6 +30,8 @@ class ReportKind:
             ``ridesim.io.readers`` (a missing or bad file raises InputError naming it) and writes nothing.
         template: the template's file name in ``ridesim/report/templates/``.
         priority: detection order, highest first (a kind whose markers include another's goes higher).
+        parts: ``parts(folder) -> [sub-folders]`` whose own reports this one links to (a study's
+            sweeps, runs and optimisation); ``write_tree`` writes them first. None: no parts.
     """
 
     name: str
@@ -38,6 +40,7 @@ class ReportKind:
     context: Callable[[Path], dict]
     template: str
     priority: int = 0
+    parts: Callable[[Path], list[Path]] | None = None
 
 
 _KINDS: dict[str, ReportKind] | None = None

@@ -2,6 +2,7 @@
 
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -110,3 +111,24 @@ def test_study_report_names_a_missing_file_and_renders_the_rest(quick_study, tmp
     assert (out / "optimisation" / "report.html").exists()
     assert (out / "factors" / "front_spring" / "report.html").exists()
     assert not (out / "report.html").exists() and not (out / "speeds" / "report.html").exists()
+
+
+@pytest.mark.browser
+def test_study_report_opens_cleanly_in_chromium(quick_study, tmp_path):
+    """The study page in headless chromium: no console error, every figure decoded; the screenshot
+    is kept as tests/artifacts/report_study.png."""
+    from helpers.cdp import Browser, find_chromium
+
+    chromium = find_chromium()
+    if chromium is None:
+        pytest.skip("chromium not installed: apt-get install chromium")
+    pytest.importorskip("websockets", reason="websockets not installed: pip install '.[test]'")
+    with Browser(chromium, tmp_path / "profile") as browser:
+        page = browser.open((quick_study / "report.html").as_uri())
+    artifacts = Path(__file__).resolve().parent / "artifacts"
+    artifacts.mkdir(exist_ok=True)
+    (artifacts / "report_study.png").write_bytes(page.screenshot_png)
+    assert page.console_errors == [] and page.exceptions == [] and page.remote_requests == []
+    assert len(page.images) >= 6
+    assert [i["src"] for i in page.images if not i["complete"] or i["naturalWidth"] == 0] == []
+    assert page.title.startswith("Study:")

@@ -16,13 +16,14 @@ PACKAGES = ("ridesim", "roads", "vehicle_mjcf")
 LAYERS = [
     ("ridesim.version", "ridesim.errors", "ridesim.names", "ridesim.comfort"),
     ("ridesim.params", "ridesim.io"),
-    # the car, the virtual tyre (numpy only), and the 7-DOF linear model of a built car (numpy/scipy;
-    # below sim: the steady start, ridesim.sim.steady, drives it)
+    # the car, the virtual tyre (numpy only), and the 7-DOF linear model of a built car (numpy/scipy)
     ("ridesim.model", "ridesim.tyre_rig", "ridesim.linear"),
     ("ridesim.sim",),
     ("ridesim.summary",),  # analysis of results
     ("ridesim.plots",),  # draws results; reads names, comfort, io and the linear model only
-    ("ridesim.runs", "ridesim.sweep", "ridesim.optimize", "ridesim.tyre_study"),
+    # optimize.screen (the linear model's objectives) and optimize.indicator (hypervolume) sit in it
+    ("ridesim.runs", "ridesim.sweep", "ridesim.optimize", "ridesim.optimize.screen", "ridesim.optimize.indicator",
+     "ridesim.tyre_study"),
     ("ridesim.replay", "ridesim.study"),
     ("ridesim.report",),  # HTML reports of result folders: reads results (and a study's data), plots nothing
     ("ridesim.cli", "ridesim.__main__", "ridesim"),  # ridesim = the package's API

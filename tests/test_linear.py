@@ -138,7 +138,7 @@ def test_small_inputs_match_mujoco(lin, case, speed):
         road = make_course("random", iso_class="B", length_m=400)
     else:
         road = make_course("bump", iso_class="none", bump=obstacle("half_sine", height_m=0.01))
-    cfg = SimConfig(speed_kmh=speed)
+    cfg = SimConfig(speed_kmh=speed, start="static", lead_s=1.0)  # the linear response below starts at rest
     res = simulate(car.vehicle, road, cfg, car=car)
     assert res.ok, res.error
     t = np.arange(res.steps) * cfg.timestep_s

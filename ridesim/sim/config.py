@@ -6,7 +6,11 @@ import math
 from dataclasses import asdict, dataclass
 
 from ridesim.errors import InputError
-from ridesim.sim.couplings import DEFAULT, NAMES
+from ridesim.sim.couplings import DEFAULT, NAMES, coupling
+
+STARTS = ("auto", "steady", "static")
+# the unrecorded lead of each start when ``lead_s`` is not given (README, tests/test_steady_start.py)
+DEFAULT_LEAD_S = {"static": 1.0, "steady": 0.1}
 
 
 @dataclass(frozen=True)
@@ -17,7 +21,11 @@ class SimConfig:
     timestep_s: float = 0.001
     output_rate_hz: float = 1000.0
     tyre_model: str = DEFAULT
-    lead_s: float = 1.0  # simulated before recording starts
+    # how a run starts: "steady" (the 7-DOF linear model's state after the road's history, Wk
+    # filter included; ridesim.sim.steady), "static" (static equilibrium at speed), "auto" (steady
+    # where the coupling supports it, else static)
+    start: str = "auto"
+    lead_s: float | None = None  # simulated before recording starts (None: DEFAULT_LEAD_S of the start)
     pre_s: float = 1.0  # recorded before the front tyre meets the bump (at least 1.2 x MGlob)
     post_s: float = 2.0  # recorded after the rear tyre has left the bump
     duration_s: float | None = None  # random/flat courses: recorded time (default: the road)
@@ -34,7 +42,7 @@ class SimConfig:
             ("timestep_s", self.timestep_s, 1e-5, 0.004),
             # >= 1 kHz keeps the digital Wk filter within 2 % to 63 Hz; 250 Hz is its minimum
             ("output_rate_hz", self.output_rate_hz, 250.0, 10000.0),
-            ("lead_s", self.lead_s, 0.0, 30.0),
+            ("lead_s", self.lead, 0.0, 30.0),
             ("pre_s", self.pre_s, 0.1, 30.0),
             ("post_s", self.post_s, 0.1, 30.0),
             ("max_airborne_s", self.max_airborne_s, 0.0, 10.0),
@@ -48,6 +56,11 @@ class SimConfig:
             raise InputError(f"duration_s = {self.duration_s}: allowed range [0.5, 3600] s")
         if self.tyre_model not in NAMES:
             raise InputError(f"tyre_model: {self.tyre_model!r} unknown (allowed {', '.join(NAMES)})")
+        if self.start not in STARTS:
+            raise InputError(f"start: {self.start!r} unknown (allowed {', '.join(STARTS)})")
+        if self.start == "steady" and not coupling(self.tyre_model).STEADY_START:
+            raise InputError(f"start = 'steady': the {self.tyre_model!r} tyre model starts from static "
+                             f"equilibrium only (use start = 'static' or 'auto')")
         ratio = 1.0 / (self.timestep_s * self.output_rate_hz)
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise InputError(
@@ -58,6 +71,18 @@ class SimConfig:
     @property
     def speed_mps(self) -> float:
         return self.speed_kmh / 3.6
+
+    @property
+    def resolved_start(self) -> str:
+        """The start a run uses: ``start``, with "auto" resolved by the tyre coupling."""
+        if self.start != "auto":
+            return self.start
+        return "steady" if self.tyre_model in NAMES and coupling(self.tyre_model).STEADY_START else "static"
+
+    @property
+    def lead(self) -> float:
+        """The unrecorded lead, s: ``lead_s``, or the start's default (DEFAULT_LEAD_S)."""
+        return DEFAULT_LEAD_S.get(self.resolved_start, 1.0) if self.lead_s is None else self.lead_s
 
     def to_dict(self) -> dict:
         """The settings as a plain dict."""
@@ -72,4 +97,6 @@ class SimConfig:
         unknown = set(data) - known
         if unknown:
             raise InputError(f"sim.config: unknown settings {sorted(unknown)} (allowed {sorted(known)})")
+        if "start" not in data:  # stored before the steady start existed: those runs started static
+            data = {**data, "start": "static"}
         return cls(**data)

@@ -1,8 +1,8 @@
 """The run plan: where the car starts on the road and for how long it is simulated.
 
-A run starts ``lead_s`` (not recorded) plus ``pre_s`` (at least 1.2 x the study's global
-window) before the front tyre first feels the obstacle, and ends ``post_s`` after the rear
-tyre has left it. "Feels" uses the tyre's envelope reach, the same for every coupling, so
+A run starts the lead (``SimConfig.lead``: simulated, not recorded) plus ``pre_s`` (at least
+1.2 x the study's global window) before the front tyre first feels the obstacle, and ends
+``post_s`` after the rear tyre has left it. "Feels" uses the tyre's envelope reach, the same for every coupling, so
 every coupling records the same window.
 """
 
@@ -29,21 +29,21 @@ def plan_run(vehicle: Vehicle, road: Road, cfg) -> dict:
         pre = max(cfg.pre_s, 1.2 * mglob)
         x_first, x_last = obs.start_m - reach, obs.end_m + reach  # where a tyre first/last feels it
         record_start = x_first - v * pre
-        s0 = record_start - v * cfg.lead_s
-        t_first = cfg.lead_s + pre
+        s0 = record_start - v * cfg.lead
+        t_first = cfg.lead + pre
         t_last = t_first + (x_last + wb - x_first) / v
         t_end = t_last + cfg.post_s
     else:
         s0 = wb + margin
-        available = (road.length_m - margin - s0) / v - cfg.lead_s
-        t_end = cfg.lead_s + (available if cfg.duration_s is None else cfg.duration_s)
+        available = (road.length_m - margin - s0) / v - cfg.lead
+        t_end = cfg.lead + (available if cfg.duration_s is None else cfg.duration_s)
         t_first = t_last = None
     if s0 - wb < margin - 1e-9:
         raise InputError(
             f"road: too short before the obstacle for {cfg.speed_kmh} km/h "
             f"(front axle would start at {s0:.1f} m; need >= {wb + margin:.1f} m)"
         )
-    if s0 + v * t_end > road.length_m - margin or t_end <= cfg.lead_s:
+    if s0 + v * t_end > road.length_m - margin or t_end <= cfg.lead:
         raise InputError(
             f"road: {road.length_m:.1f} m is too short for this run at {cfg.speed_kmh} km/h "
             f"(needs {s0 + v * t_end + margin:.1f} m)"

@@ -1,9 +1,13 @@
 """The runner: drive the car at constant speed over a road and log the study's signals.
 
 ``simulate(vehicle, road, config)`` is deterministic and writes no files (it memoises the
-road's enveloped profiles in ``road.cache``, in memory). It starts from static equilibrium at
-speed; the first ``lead_s`` seconds are simulated but not recorded, so neither the start nor
-the Wk filter's settling falls in the analysis window. The tyre coupling
+road's enveloped profiles in ``road.cache``, in memory). By default (``start = "auto"``) a
+road-following run starts from the steady state on the road (ridesim.sim.steady: the
+linearised multibody car's response to the road's history, and the Wk filters' state from its
+point accelerations) and records after a 0.1 s lead; the contact
+coupling starts from static equilibrium at speed with a 1 s lead. The lead is simulated but
+not recorded, so neither the start's mismatch nor the Wk filter's settling falls in the
+analysis window (SimConfig.lead_s, DEFAULT_LEAD_S). The tyre coupling
 (ridesim.sim.couplings) prepares the model and every control before the run, so the run is a
 sequence of ``mujoco.rollout`` calls in chunks (bit-identical to one call), checked between
 chunks for divergence and the wall-time limit.
@@ -12,10 +16,12 @@ chunks for divergence and the wall-time limit.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 from mujoco import rollout
+from scipy import signal
 
 from ridesim import comfort
 from ridesim.errors import RunFailed
@@ -37,8 +43,10 @@ from ridesim.names import (
 from ridesim.params import GRAVITY, Vehicle
 from ridesim.sim.config import SimConfig
 from ridesim.sim.couplings import coupling
+from ridesim.sim.couplings.base import Prepared
 from ridesim.sim.plan import plan_run
 from ridesim.sim.result import SimResult, failure
+from ridesim.sim.steady import SteadyStart, steady_start
 from roads.courses import Road
 
 
@@ -87,6 +95,47 @@ def _rollout_chunked(m, d, state0, control, control_spec, cfg, t_start):
     return states[None], sensors[None], None
 
 
+@dataclass
+class RunSetup:
+    """A run ready for ``mujoco.rollout``: the plan, the coupling's model and controls, and the
+    initial state (static or steady); ``finish_run`` turns the rollout's output into a result."""
+
+    vehicle: Vehicle
+    cfg: SimConfig
+    placement: dict
+    t: np.ndarray
+    prep: Prepared
+    start: SteadyStart | None
+    state0: np.ndarray  # mjSTATE_FULLPHYSICS
+
+
+def prepare_run(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
+                car: BuiltCar | None = None) -> RunSetup | SimResult:
+    """Everything of ``simulate`` before the rollout: validate, plan, let the coupling build the
+    car and the controls, and set the initial state. Returns a failed SimResult when the
+    coupling cannot prepare the run (InputError is raised for bad settings or roads)."""
+    cfg = config.validate()
+    placement = plan_run(vehicle, road, cfg)
+    dt = cfg.timestep_s
+    n = int(round(placement["t_end_s"] / dt)) + 1
+    t = np.arange(n) * dt
+    try:
+        prep = coupling(cfg.tyre_model).prepare(vehicle, road, cfg, t, placement, car)
+        m, d = prep.car.model, prep.data
+        start = None
+        if cfg.resolved_start == "steady":
+            start = steady_start(prep.car, d.qvel.copy(), prep.inputs_at, prep.road_control, dt, cfg.output_rate_hz,
+                                 data=d)
+            d.qpos[:], d.qvel[:] = start.qpos, start.qvel
+            mujoco.mj_forward(m, d)
+    except RunFailed as exc:
+        return failure(str(exc), fs=cfg.output_rate_hz, placement=placement)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+    return RunSetup(vehicle, cfg, placement, t, prep, start, state0)
+
+
 def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
              car: BuiltCar | None = None) -> SimResult:
     """Drive ``vehicle`` over ``road`` at constant speed; return the signals and checks.
@@ -94,7 +143,8 @@ def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
     Args:
         vehicle: validated parameters (ridesim.params.load_vehicle).
         road: a road (roads.make_course or RoadSpec.build()).
-        config: run settings; ``tyre_model`` picks the coupling (ridesim.sim.couplings).
+        config: run settings; ``tyre_model`` picks the coupling (ridesim.sim.couplings),
+            ``start`` and ``lead_s`` the initial state and the unrecorded lead.
         car: an already built car for this vehicle and timestep (road-following couplings
             only; the contact coupling refuses one).
 
@@ -105,32 +155,33 @@ def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
     Raises:
         InputError: bad settings, or a road too short for the run.
     """
-    cfg = config.validate()
-    placement = plan_run(vehicle, road, cfg)
-    dt = cfg.timestep_s
-    n = int(round(placement["t_end_s"] / dt)) + 1
-    t = np.arange(n) * dt
-    v = cfg.speed_mps
-    try:
-        prep = coupling(cfg.tyre_model).prepare(vehicle, road, cfg, t, placement, car)
-    except RunFailed as exc:
-        return failure(str(exc), fs=cfg.output_rate_hz, placement=placement)
-    car, m, d = prep.car, prep.car.model, prep.data
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    state0 = np.empty(mujoco.mj_stateSize(m, spec))
-    mujoco.mj_getState(m, d, state0, spec)
-
+    setup = prepare_run(vehicle, road, config, car)
+    if isinstance(setup, SimResult):
+        return setup
+    m, d = setup.prep.car.model, setup.prep.data
     t_start = time.perf_counter()
-    states, sensordata, stopped = _rollout_chunked(m, d, state0, prep.control, prep.control_spec, cfg, t_start)
+    states, sensordata, stopped = _rollout_chunked(m, d, setup.state0, setup.prep.control,
+                                                   setup.prep.control_spec, setup.cfg, t_start)
     wall = time.perf_counter() - t_start
     warnings = [f"{mujoco.mjtWarning(i).name} x{w.number}" for i, w in enumerate(d.warning) if w.number]
+    return finish_run(setup, states, sensordata, wall, warnings, stopped)
+
+
+def finish_run(setup: RunSetup, states: np.ndarray | None, sensordata: np.ndarray | None, wall: float,
+               warnings: list[str], stopped: str | None = None) -> SimResult:
+    """The result of a rollout of ``setup`` (states and sensordata: 1 x steps x ...): the
+    recorded signals after the lead, Wk-weighted from the start's filter state, and the checks."""
+    vehicle, cfg, placement, t, prep, start = (setup.vehicle, setup.cfg, setup.placement, setup.t,
+                                               setup.prep, setup.start)
+    car, m = prep.car, prep.car.model
+    dt, v, n = cfg.timestep_s, cfg.speed_mps, t.size
     if stopped:
         return failure(stopped, fs=cfg.output_rate_hz, wall=wall, build=car.build_time_s,
                         placement=placement, car=car, steps=n)
 
     # record: after the lead, decimated to the output rate
     step = int(round(1.0 / (dt * cfg.output_rate_hz)))
-    i0 = int(round(cfg.lead_s / dt))
+    i0 = int(round(cfg.lead / dt))
     sel = np.arange(i0, n, step)
     sd = sensordata[0]
     fs = cfg.output_rate_hz
@@ -158,9 +209,12 @@ def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
            "body_pitch_rad": col(BODY_JOINTS["pitch"])[sel]}
     for p in POINTS:
         sig[point_az(p)] = col(point_acc_sensor(p), 2)[sel] - GRAVITY
-    # Wk over the whole simulated record (the lead absorbs the filter's settling)
+    # Wk over the whole simulated record, from the steady start's filter state (or from rest: the
+    # lead absorbs the filter's settling)
+    sos = comfort.weighting_sos(fs)
     for p in POINTS:
-        sig[point_az_wk(p)] = comfort.weight(col(point_acc_sensor(p), 2)[::step] - GRAVITY, fs)[i0 // step :]
+        zi = start.wk_zi[p] if start else np.zeros((sos.shape[0], 2))
+        sig[point_az_wk(p)] = signal.sosfilt(sos, col(point_acc_sensor(p), 2)[::step] - GRAVITY, zi=zi)[0][i0 // step :]
     for corner in CORNERS:
         sig[road_z(corner)] = prep.road_z[corner][sel]
     for corner in CORNERS:
@@ -183,6 +237,7 @@ def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
     rows = np.arange(max(i0 - 1, 0), n - 1, pose_step)
     poses = {"time_s": (rows + 1) * dt, "qpos": states[0][rows, 1 : 1 + m.nq]}
     placement = placement | {"road_offset_m": prep.offset, "speed_error": speed_error,
-                             "airborne_s": airborne}
+                             "airborne_s": airborne, "start": cfg.resolved_start, "lead_s": cfg.lead,
+                             "history_s": start.history_s if start else 0.0}
     return SimResult(error is None, error, sig, fs, timing, dict(car.static_loads_n), wall,
                      car.build_time_s, n, placement, poses, car)

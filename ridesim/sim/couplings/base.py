@@ -9,6 +9,7 @@ runner needs one ``mujoco.rollout`` call per chunk and no Python in the loop.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import mujoco
@@ -31,6 +32,12 @@ class Prepared:
     tyre_sign: float
     tyre_component: int
     offset: float  # road height subtracted so the car starts level on the road
+    # times (s; negative before the run) -> {corner: (effective road height - offset, its rate)}:
+    # what the steady start (ridesim.sim.steady) drives the linear model with; None: static only
+    inputs_at: Callable[[np.ndarray], dict] | None = None
+    # (4 heights - offset, 4 rates) of the effective road under each tyre -> the control row at time 0
+    # (the steady start linearises the car's step in these inputs); None: static only
+    road_control: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
 
 
 def initial_data(car: BuiltCar, speed_mps: float) -> mujoco.MjData:

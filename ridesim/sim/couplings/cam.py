@@ -8,6 +8,7 @@ from ridesim.sim.couplings.road_following import check  # noqa: F401 - every roa
 
 NAME = "cam"
 DESCRIPTION = "tandem elliptical cam effective road (MF-Swift style enveloping)"
+STEADY_START = True  # a run may start from the linear steady state (ridesim.sim.steady)
 
 
 def prepare(vehicle, road, cfg, t, plan, car=None):

@@ -32,6 +32,7 @@ from ridesim.sim.couplings.base import Prepared, initial_data
 
 NAME = "contact"
 DESCRIPTION = "rigid sphere of the unloaded radius in MuJoCo contact with the road (smooth roads only)"
+STEADY_START = False  # MuJoCo contact: static start only (it runs smooth roads, where that is exact)
 CONTACT_SOLIMP = [0.01, 0.01, 0.001, 0.5, 2.0]
 CONTACT_CONDIM = 3
 

@@ -9,6 +9,7 @@ from ridesim.sim.couplings.road_following import check  # noqa: F401 - every roa
 
 NAME = "envelope"
 DESCRIPTION = "disc overlap area at the static load, as an equivalent depth (Chrono ENVELOPE)"
+STEADY_START = True  # a run may start from the linear steady state (ridesim.sim.steady)
 
 
 def prepare(vehicle, road, cfg, t, plan, car=None):

@@ -8,6 +8,7 @@ from ridesim.sim.couplings.road_following import check  # noqa: F401 - every roa
 
 NAME = "point"
 DESCRIPTION = "the road height under the wheel centre (single-point contact)"
+STEADY_START = True  # a run may start from the linear steady state (ridesim.sim.steady)
 
 
 def prepare(vehicle, road, cfg, t, plan, car=None):

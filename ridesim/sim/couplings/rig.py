@@ -10,6 +10,7 @@ from ridesim.sim.couplings.road_following import check  # noqa: F401 - every roa
 
 NAME = "rig"
 DESCRIPTION = "the virtual flexible-ring rig's effective road of the obstacle at the static load"
+STEADY_START = True  # a run may start from the linear steady state (ridesim.sim.steady)
 
 
 def prepare(vehicle, road, cfg, t, plan, car=None):

@@ -11,6 +11,7 @@ from ridesim.sim.couplings import road_following
 
 NAME = "ring"
 DESCRIPTION = "tandem cam plus a rigid-ring belt on the sidewall (MF-Swift style)"
+STEADY_START = True  # a run may start from the linear steady state (ridesim.sim.steady)
 
 
 def check(vehicle, road, cfg) -> None:

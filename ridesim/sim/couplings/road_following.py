@@ -39,31 +39,56 @@ def prepare(vehicle, road, cfg, t, plan, car, *, profile: str, tyres: str = "ten
         raise InputError(f"car: the given car was built for another vehicle, timestep or tyre kind than this "
                          f"run (build it with build_car(vehicle, timestep_s=..., tyres={tyres!r}))")
     m = car.model
-    n = t.size
     v = cfg.speed_mps
     inputs = enveloped_inputs(vehicle, road, v, t, plan["front_axle_start_m"], profile)
     offset = float(np.mean([inputs[c][0][0] for c in CORNERS]))  # car starts level on the road
     wc = vehicle.wheel_centres()
-    ctrl = np.zeros((n, m.nu))
-    ctrl[:, m.actuator(DRIVE).id] = v
-    mocap = np.zeros((n, m.nmocap, 3))
-    for corner in CORNERS:
-        z, dz = inputs[corner]
-        for a in tyre_actuators(vehicle, corner, CORNER_AXLE[corner], tyres):
-            column = np.full(n, a.ctrl_flat)
-            if a.damping:
-                # restores the road-velocity part of the damper force (mocap bodies have no
-                # velocity that MuJoCo could see)
-                column = a.ctrl_flat + (a.damping / a.element.stiffness_n_per_m) * dz
-            ctrl[:, m.actuator(a.name).id] = column
-        mid = m.body_mocapid[m.body(corner_part(corner, ROAD)).id]
-        mocap[:, mid] = np.column_stack([wc[corner][0] + v * t, np.full(n, wc[corner][1]),
-                                         z - offset - ROAD_POINT_DEPTH_M])
+    drive = m.actuator(DRIVE).id
+    # per corner: its tyre actuators (id, flat-road control, road-rate gain) and its road point
+    tyre_ctrl = {c: [(m.actuator(a.name).id, a.ctrl_flat,
+                      a.damping / a.element.stiffness_n_per_m if a.damping else None)
+                     for a in tyre_actuators(vehicle, c, CORNER_AXLE[c], tyres)] for c in CORNERS}
+    mocap_ids = {c: m.body_mocapid[m.body(corner_part(c, ROAD)).id] for c in CORNERS}
+
+    def controls(times, road):
+        """Control rows (ctrl, then mocap positions) at ``times`` for the effective road
+        ``{corner: (height - offset, rate)}``."""
+        n = np.size(times)
+        ctrl = np.zeros((n, m.nu))
+        ctrl[:, drive] = v
+        mocap = np.zeros((n, m.nmocap, 3))
+        for corner in CORNERS:
+            z, dz = road[corner]
+            for i, flat, gain in tyre_ctrl[corner]:
+                # the gain restores the road-velocity part of the damper force (mocap bodies have
+                # no velocity that MuJoCo could see)
+                ctrl[:, i] = flat if gain is None else flat + gain * dz
+            mocap[:, mocap_ids[corner]] = np.column_stack([wc[corner][0] + v * np.asarray(times),
+                                                           np.full(n, wc[corner][1]), z - ROAD_POINT_DEPTH_M])
+        return np.concatenate([ctrl, mocap.reshape(n, -1)], axis=1)
+
+    def inputs_at(times):
+        at = enveloped_inputs(vehicle, road, v, times, plan["front_axle_start_m"], profile)
+        return {c: (z - offset, dz) for c, (z, dz) in at.items()}
+
+    base = controls(np.zeros(1), {c: (np.zeros(1), np.zeros(1)) for c in CORNERS})[0]
+    height_column = {c: m.nu + 3 * int(mocap_ids[c]) + 2 for c in CORNERS}
+
+    def road_control(heights, rates):
+        """The control row at time 0 for road heights (- offset) and rates under the tyres."""
+        row = base.copy()
+        for k, corner in enumerate(CORNERS):
+            row[height_column[corner]] += heights[k]
+            for i, _, gain in tyre_ctrl[corner]:
+                if gain is not None:
+                    row[i] += gain * rates[k]
+        return row
+
+    control = controls(t, {c: (inputs[c][0] - offset, inputs[c][1]) for c in CORNERS})
     d = initial_data(car, v)
-    d.ctrl[:] = ctrl[0]
-    d.mocap_pos[:] = mocap[0]
+    d.ctrl[:] = control[0, : m.nu]
+    d.mocap_pos[:] = control[0, m.nu :].reshape(m.nmocap, 3)
     mujoco.mj_forward(m, d)
     sensors = (TYRE_FZ, RIM_FZ) if tyres == "ring" else (TYRE_FZ,)
-    return Prepared(car, d, np.concatenate([ctrl, mocap.reshape(n, -1)], axis=1),
-                    mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS,
-                    {c: inputs[c][0] for c in CORNERS}, sensors, 1.0, 0, offset)
+    return Prepared(car, d, control, mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS,
+                    {c: inputs[c][0] for c in CORNERS}, sensors, 1.0, 0, offset, inputs_at, road_control)

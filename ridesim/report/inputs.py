@@ -146,6 +146,8 @@ def road_rows(meta: dict) -> list[dict]:
 SETTING_FIELDS = (
     ("timestep_s", "integration step", "s"),
     ("output_rate_hz", "output sample rate", "Hz"),
+    ("start", "start (steady: the car's response to the road's history; static: equilibrium)", "-"),
+    ("history_s", "road history driving the steady start", "s"),
     ("lead_s", "lead-in before the record (not recorded)", "s"),
     ("pre_s", "record before the front tyre meets the obstacle", "s"),
     ("post_s", "record after the rear tyre has left it", "s"),
@@ -209,6 +211,10 @@ def summaries_inputs(summaries: list[tuple[str, dict]], command: dict | None) ->
     """``inputs_block`` of one or more run summaries ((label, summary) pairs, same road)."""
     first = summaries[0][1]
     versions = [(label, s.get("versions") or {"ridesim": s.get("ridesim_version")}) for label, s in summaries]
+    # the start and lead a run used are in its placement (sim.config's lead_s is None: "the start's default")
+    placement = first["sim"].get("placement") or {}
+    settings = {**(first["sim"].get("config") or {}),
+                **{k: placement[k] for k in ("start", "history_s", "lead_s") if placement.get(k) is not None}}
     return inputs_block([(label, s["vehicle"]) for label, s in summaries], first.get("road") or {},
                         [s["sim"].get("tire_model", "?") for _, s in summaries],
-                        [s["speed_kmh"] for _, s in summaries], first["sim"].get("config") or {}, versions, command)
+                        [s["speed_kmh"] for _, s in summaries], settings, versions, command)

@@ -482,8 +482,8 @@ def optimize(
     summary = run_optimization(spec, settings, out, progress=_optimize_progress)
     hv = summary["indicator"]
     if hv["hypervolume"] is not None:
-        typer.echo(f"hypervolume {hv['hypervolume']:.4g} +- {hv['standard_error']:.2g} ({hv['points']} feasible "
-                   f"Pareto designs inside {hv['reference']} x the baseline)")
+        typer.echo(f"hypervolume {hv['hypervolume']:.4g} +- {hv['standard_error']:.2g} ({hv['points']} designs inside "
+                   f"{hv['reference']} x the baseline; Pareto set {hv['pareto_set_hypervolume']:.4g})")
     _finish(ctx, out, report)
     best = summary["best"]
     if best is None:

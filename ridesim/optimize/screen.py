@@ -1,0 +1,468 @@
+"""The linear screen: the study's objectives f1..f12 of many designs at once from the 7-DOF
+linear model (ridesim.linear), driven by the same enveloped bump inputs as the multibody run.
+
+What is the same as a multibody evaluation (ridesim.optimize.problem.evaluate_designs): the
+vehicle's effective parameters (``LinearCar.from_car`` of the built baseline car, the design
+factors through ``LinearCar.scaled``), the effective road under each tyre (ridesim.sim.road_input
+``enveloped_inputs`` with the spec's tyre model's profile, relative to the level start the
+coupling uses), the run plan (``plan_run``: lead, recorded window, bump timing), the ISO 2631-1
+Wk filter run over the whole simulated record, and the post-processing (the study's DeltaRms
+windows, the axle statistics and the travel constraints of ridesim.comfort, here written over
+a batch of designs; ``tests/test_screen.py`` checks them against ``comfort.point_metrics``,
+``axle_metrics`` and ``objectives`` to 1e-9).
+
+What differs: the model is linear (no lift-off, no bump stops, design-point kinematics); it
+starts from its static state on the road ``SCREEN_HISTORY_S`` before the run's first step
+(forgotten to < 0.5 % in every objective by the recorded window); and it runs on its own time
+step ``SCREEN_DT_S`` (4 ms; the Wk filter's lowest allowed rate is 250 Hz): exact
+zero-order-hold discretisation per design (``_discretise``), the road heights and rates held
+at each step's midpoint, and one recursion vectorised over the designs of a chunk (designs on
+the last axis), split into the symmetric and antisymmetric halves of a left/right-symmetric
+car. Against the same model at the multibody's 1 ms step the objectives differ by less than
+0.5 % (``scripts/linear_vs_multibody.py``, tests).
+
+A linear design "fails" like a multibody run when its tyre force (static load plus the linear
+dynamic load) stays at or below zero longer than the spec's ``max_airborne_s``: the linear
+wheel is pulled back by a tyre that cannot pull, so this is only an indicator.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+from pymoo.core.problem import Problem
+from scipy import signal
+
+from ridesim import comfort
+from ridesim.errors import InputError
+from ridesim.linear import LinearCar, matrices
+from ridesim.names import (
+    AXLE_CORNERS,
+    CONSTRAINT_NAMES,
+    CORNERS,
+    OBJECTIVE_NAMES,
+    POINTS,
+    point_az_wk,
+    susp_defl,
+    tire_fz,
+)
+from ridesim.optimize.indicator import REFERENCE
+from ridesim.optimize.problem import PENALTY, StudySpec
+from ridesim.sim.couplings import resolved
+from ridesim.sim.plan import plan_run
+from ridesim.sim.road_input import PROFILES, enveloped_inputs
+
+SCREEN_DT_S = 0.004  # linear model's time step (250 Hz, the Wk filter's lowest rate)
+# driven from the static state on the road this long before the run's first step: the start is
+# forgotten as in a multibody run's steady start (ridesim.sim.steady) or its static start's lead
+SCREEN_HISTORY_S = 0.5
+CHUNK = 512  # designs per vectorised recursion (its state history: n x 14 x CHUNK floats, ~80 MB)
+# variables the screen cannot take: a tyre stiffness changes the static deflection, hence the
+# enveloped road under the tyre and the run plan, design by design
+UNSUPPORTED = ("tyre_stiffness",)
+_RIDES_ON = {"ring": "cam"}  # the ring tyre's road is the cam's (its belt mode lies far above the model's band)
+
+
+@dataclass
+class ScreenResult:
+    """Linear objectives of a batch of designs (arrays over designs, first axis)."""
+
+    objectives: np.ndarray  # (P, 12) in ridesim.names.OBJECTIVE_NAMES order
+    constraints: np.ndarray  # (P, 2) in CONSTRAINT_NAMES order, feasible when <= 0
+    airborne_s: np.ndarray  # (P, 4) longest time with no tyre force, per corner (CORNERS order)
+    ok: np.ndarray  # (P,) False where a tyre is off the road longer than max_airborne_s
+
+
+class LinearScreen:
+    """The linear model of a StudySpec, prepared once (car, inputs, plan) for any number of
+    designs; ``evaluate(xs)`` returns their objectives and constraints."""
+
+    def __init__(self, spec: StudySpec, dt_s: float = SCREEN_DT_S, history_s: float = SCREEN_HISTORY_S,
+                 car=None):
+        from ridesim.model.build import build_car
+
+        bad = [v for v in spec.variables if v in UNSUPPORTED]
+        if bad:
+            raise InputError(f"--screen linear: variable {bad[0]} is not supported by the linear screen (it changes "
+                             "the tyre's static deflection and so the enveloped road; allowed: every other variable)")
+        profile = resolved(spec.config.tyre_model)
+        profile = _RIDES_ON.get(profile, profile)
+        if profile not in (*PROFILES, "rig"):
+            raise InputError(f"--screen linear: tyre model {spec.config.tyre_model!r} has no effective road profile "
+                             f"for the linear model (allowed {', '.join(PROFILES)}, rig, ring)")
+        self.spec, self.dt = spec, float(dt_s)
+        cfg, vehicle = spec.config, spec.vehicle
+        road = spec.road.build()
+        car = car if car is not None else build_car(vehicle, timestep_s=cfg.timestep_s)
+        self.lin = LinearCar.from_car(car)
+        plan = plan_run(vehicle, road, cfg)
+        self.timing = comfort.BumpTiming(plan["t_bump_first_s"], plan["t_bump_last_s"])
+        n_hist = int(round(history_s / self.dt))
+        n = n_hist + int(np.floor(plan["t_end_s"] / self.dt + 1e-9)) + 1
+        self.t = (np.arange(n) - n_hist) * self.dt  # from history_s before the run's first step
+        self.i0 = n_hist + int(round(cfg.lead / self.dt))  # first recorded sample
+        self.fs = 1.0 / self.dt
+        start = plan["front_axle_start_m"]
+        # the coupling starts the car level on the mean of the four road heights at t = 0
+        at0 = enveloped_inputs(vehicle, road, cfg.speed_mps, np.zeros(1), start, profile)
+        offset = float(np.mean([at0[c][0][0] for c in CORNERS]))
+
+        def inputs(times):
+            got = enveloped_inputs(vehicle, road, cfg.speed_mps, times, start, profile)
+            return np.vstack([got[c][0] - offset for c in CORNERS] + [got[c][1] for c in CORNERS]).T
+
+        self.u = inputs(self.t)  # (n, 8) heights and rates at the samples
+        self.u_mid = inputs(self.t + self.dt / 2)  # held over each step
+        self.static = np.asarray(self.lin.static_load_n, dtype=float)
+        self.limit = {a: vehicle.axle(a).limit_travel_m for a in AXLE_CORNERS}
+        self._basis()
+        self._buffer = np.empty(0)
+
+    def _basis(self) -> None:
+        """A and B of the state-space model as a base plus one increment per design factor (the
+        model's matrices are linear in every scaled element), in the coordinates the recursion
+        runs in: for a left/right-symmetric car the symmetric (heave, pitch, in-phase wheels)
+        and antisymmetric (roll, anti-phase wheels) states, which the model never couples
+        (checked), so two recursions of 8 and 6 states replace one of 14."""
+        base = self.lin
+        m, c, k, kt, ct = matrices(base)
+        minv = np.linalg.inv(m)
+
+        def ab(c_, k_, kt_, ct_):
+            a = np.block([[np.zeros((7, 7)), np.eye(7)], [-minv @ k_, -minv @ c_]])
+            b = np.block([[np.zeros((7, 8))], [minv @ kt_, minv @ ct_]])
+            return a, b
+
+        a0, b0 = ab(c, k, kt, ct)
+        da, db = [], []
+        for name in self.spec.variables:
+            a1, b1 = ab(*matrices(base.scaled({name: 2.0}))[1:])  # factor 2: one more unit
+            da.append(a1 - a0)
+            db.append(b1 - b0)
+        da, db = np.array(da).reshape(-1, 14, 14), np.array(db).reshape(-1, 14, 8)
+        tr, ur, blocks = _symmetric_split()
+        at, bt = tr.T @ a0 @ tr, tr.T @ b0 @ ur
+        dat, dbt = tr.T @ da @ tr, tr.T @ db @ ur
+        scale_a, scale_b = np.abs(at).max(), np.abs(bt).max()
+        coupled = False
+        for (sx, _), (ox, ou) in ((blocks[0], blocks[1]), (blocks[1], blocks[0])):
+            for mat, dmat, scale, cols in ((at, dat, scale_a, ox), (bt, dbt, scale_b, ou)):
+                off = np.abs(mat[sx, cols]).max()
+                if dmat.size:
+                    off = max(off, np.abs(dmat[:, sx, cols]).max())
+                coupled |= off > 1e-9 * scale
+                mat[sx, cols] = 0.0  # exactly decoupled (rounding of the change of coordinates)
+                dmat[:, sx, cols] = 0.0
+        if coupled:  # an asymmetric car: one recursion of all 14 states
+            tr, ur, blocks = np.eye(14), np.eye(8), [(slice(0, 14), slice(0, 8))]
+            at, bt, dat, dbt = a0, b0, da, db
+        self.tr, self.ur, self.blocks = tr, ur, blocks
+        self.a0, self.b0, self.da, self.db = at, bt, dat, dbt
+        self.kt0, self.ct0 = base.kt, base.ct
+        self.dkt = np.array([base.scaled({n: 2.0}).kt - base.kt for n in self.spec.variables]).reshape(-1, 4)
+        self.ut, self.ut_mid = self.u @ ur, self.u_mid @ ur  # inputs in the recursion's coordinates
+        # body accelerations (heave, roll, pitch) are rows 7..9 of A x + B u in x = [q, q']; in the
+        # recursion's coordinates xi (x = tr xi) that is (tr A~)[7:10] xi + (tr B~ ur^T)[7:10] u
+        self.acc_rows = tr[7:10]
+        # deflections d = T q (+ jounce)
+        tmap = np.zeros((4, 7))
+        tmap[:, 0], tmap[:, 1], tmap[:, 2] = -1.0, -base.y, base.x
+        tmap[:, 3:] = np.eye(4)
+        self.maps = {"defl": tmap @ tr[:7], "wheel": tr[3:7], "wheel_rate": tr[10:14]}
+
+    def evaluate(self, xs) -> ScreenResult:
+        """Linear objectives, constraints and lift-off of designs ``xs`` (P x n_var factors)."""
+        xs = np.atleast_2d(np.asarray(xs, dtype=float))
+        parts = [self._chunk(xs[i : i + CHUNK]) for i in range(0, xs.shape[0], CHUNK)]
+        if not parts:
+            empty = np.empty((0, len(OBJECTIVE_NAMES)))
+            return ScreenResult(empty, np.empty((0, 2)), np.empty((0, 4)), np.empty(0, dtype=bool))
+        return ScreenResult(*(np.concatenate(arrays) for arrays in zip(*parts)))
+
+    def responses(self, xs: np.ndarray) -> dict[str, np.ndarray]:
+        """The recorded signals of designs ``xs`` (time first, designs last): ``a_w`` (n, 4
+        points, P) Wk-weighted point accelerations, ``dyn`` (n, 4 corners, P) dynamic tyre loads
+        (N), ``defl`` (n, 4, P) suspension deflections (m, + jounce)."""
+        xs = np.atleast_2d(np.asarray(xs, dtype=float))
+        p = xs.shape[0]
+        d = xs - 1.0  # factor increments
+        a = self.a0[None] + np.einsum("pv,vij->pij", d, self.da)
+        b = self.b0[None] + np.einsum("pv,vij->pij", d, self.db)
+        kt = self.kt0[None] + d @ self.dkt  # (P, 4)
+        n, n_x = self.t.size, 14
+        if self._buffer.size < n * n_x * p:  # kept between calls: touching new memory costs as much as the loop
+            self._buffer = np.empty(n * n_x * p)
+        hist = self._buffer[: n * n_x * p].reshape(n, n_x, p)  # the state at every sample
+        # the static state on the first input: K q = K_t r, i.e. (M^-1 K) q = (M^-1 K_t) r, in x
+        ax, bx = self.tr @ a @ self.tr.T, self.tr @ b @ self.ur.T
+        q0 = np.linalg.solve(-ax[:, 7:, :7], (bx[:, 7:, :4] @ self.u[0, :4])[..., None])[..., 0]
+        hist[0] = (np.concatenate([q0, np.zeros_like(q0)], axis=1) @ self.tr).T
+        steps = []
+        forcing = np.empty((n - 1, n_x, p))
+        for sx, su in self.blocks:
+            ad, bd = _discretise(a[:, sx, sx], b[:, sx, su], self.dt)
+            forcing[:, sx] = np.einsum("ijp,kj->kip", bd, self.ut_mid[:-1, su], optimize=True)
+            steps.append((sx, ad))
+        for k in range(n - 1):  # the recursion, vectorised over the designs (out=: no temporaries)
+            for sx, ad in steps:
+                np.einsum("ijp,jp->ip", ad, hist[k, sx], out=hist[k + 1, sx])
+            hist[k + 1] += forcing[k]
+        del forcing
+        i0 = self.i0
+        # body accelerations (heave, roll, pitch), Wk-weighted over the whole record
+        ca, cb = np.einsum("ij,pjk->pik", self.acc_rows, a), np.einsum("ij,pjk->pik", self.acc_rows, b)
+        acc = np.einsum("kj,pij->kip", self.ut, cb, optimize=True)
+        for sx, _ in self.blocks:
+            rows = np.flatnonzero(np.abs(ca[:, :, sx]).max(axis=(0, 2)) > 0)  # the block's own rows
+            acc[:, rows] += np.einsum("kjp,pij->kip", hist[:, sx], ca[:, rows, sx])
+        acc_w = signal.sosfilt(comfort.weighting_sos(self.fs, "Wk"), acc, axis=0)[i0:]
+        rows = np.array([[1.0, self.lin.points[pt][1], -self.lin.points[pt][0]] for pt in POINTS])  # (4, 3)
+        a_w = np.einsum("ij,kjp->kip", rows, acc_w)
+        rec = hist[i0:]
+        out = {name: _sparse_map(m, rec) for name, m in self.maps.items()}
+        road, road_rate = self.u[i0:, :4, None], self.u[i0:, 4:, None]
+        dyn = kt.T[None] * (road - out["wheel"]) + self.ct0[None, :, None] * (road_rate - out["wheel_rate"])
+        return {"a_w": a_w, "dyn": dyn, "defl": out["defl"]}
+
+    def signals(self, x) -> dict[str, np.ndarray]:
+        """One design's recorded signals by their signals.parquet names (ridesim.names):
+        ``{point}_az_wk``, ``{corner}_tire_fz_n`` (static plus dynamic, not clipped at zero),
+        ``{corner}_susp_defl_m``, and ``time_s`` on the run's time axis."""
+        r = self.responses(np.atleast_2d(x))
+        out = {"time_s": self.t[self.i0 :]}
+        out.update({point_az_wk(pt): r["a_w"][:, i, 0] for i, pt in enumerate(POINTS)})
+        out.update({tire_fz(c): self.static[i] + r["dyn"][:, i, 0] for i, c in enumerate(CORNERS)})
+        out.update({susp_defl(c): r["defl"][:, i, 0] for i, c in enumerate(CORNERS)})
+        return out
+
+    def _chunk(self, xs: np.ndarray):
+        r = self.responses(xs)
+        t0 = float(self.t[self.i0])
+        windows = comfort.study_windows_s(self.lin.wheelbase_m, self.spec.config.speed_kmh)
+        points = {}
+        for i, pt in enumerate(POINTS):
+            local, glob = _deltas(r["a_w"][:, i], self.fs, windows, self.timing, t0)
+            points[pt] = {"delta_rms_local": local, "delta_rms_global": glob}
+        dyn, defl = r["dyn"], r["defl"]
+        n = dyn.shape[0]
+        dyn_rms = np.sqrt(np.einsum("kcp,kcp->cp", dyn, dyn) / n)  # (4, P)
+        defl_rms = np.sqrt(np.einsum("kcp,kcp->cp", defl, defl) / n)
+        defl_std = np.std(defl, axis=0)
+        axles = {}
+        for axle, corners in AXLE_CORNERS.items():
+            idx = [CORNERS.index(c) for c in corners]
+            axles[axle] = {"rel_dyn_load_rms": np.mean(dyn_rms[idx] / self.static[idx, None], axis=0),
+                           "susp_defl_rms_m": np.mean(defl_rms[idx], axis=0),
+                           "susp_defl_std_m": np.mean(defl_std[idx], axis=0)}
+        airborne = _longest_run(dyn <= 1e-6 - self.static[None, :, None]).T / self.fs  # (P, 4)
+        objectives = np.empty((xs.shape[0], len(OBJECTIVE_NAMES)))
+        for j, name in enumerate(OBJECTIVE_NAMES):
+            kind, key, field = comfort.OBJECTIVES[name]
+            objectives[:, j] = (points if kind == "point" else axles)[key][field]
+        constraints = np.stack([axles[a]["susp_defl_std_m"] - self.limit[a] / 3.0 for a in ("front", "rear")],
+                               axis=1)
+        ok = (airborne <= self.spec.config.max_airborne_s).all(axis=1) & np.isfinite(objectives).all(axis=1)
+        return objectives, constraints, airborne, ok
+
+    def problem_arrays(self, xs) -> tuple[np.ndarray, np.ndarray]:
+        """F (the spec's objectives, the penalty where the linear design fails) and G, as the
+        multibody problem's ``objective_matrix`` builds them."""
+        r = self.evaluate(xs)
+        cols = [OBJECTIVE_NAMES.index(o) for o in self.spec.objectives]
+        f = np.where(r.ok[:, None], r.objectives[:, cols], PENALTY)
+        g = np.where(r.ok[:, None], r.constraints, 1.0)
+        return f, g
+
+
+def _symmetric_split():
+    """The orthonormal change of coordinates x = tr xi, u = ur v of a left/right-symmetric car:
+    xi = [z, theta, s_f, s_r (their rates) | phi, a_f, a_r (their rates)] with s = (left +
+    right) / sqrt 2, a = (left - right) / sqrt 2 of each axle's wheels, v = [symmetric front and
+    rear road, their rates | antisymmetric ones]; and the two blocks (state and input slices)."""
+    h = 1.0 / np.sqrt(2.0)
+    s7 = np.zeros((7, 4))
+    s7[0, 0], s7[2, 1], s7[3:5, 2], s7[5:7, 3] = 1.0, 1.0, h, h
+    a7 = np.zeros((7, 3))
+    a7[1, 0], a7[3, 1], a7[4, 1], a7[5, 2], a7[6, 2] = 1.0, h, -h, h, -h
+    tr = np.zeros((14, 14))
+    tr[:7, 0:4], tr[7:, 4:8], tr[:7, 8:11], tr[7:, 11:14] = s7, s7, a7, a7
+    r_s = np.array([[h, 0], [h, 0], [0, h], [0, h]])
+    r_a = np.array([[h, 0], [-h, 0], [0, h], [0, -h]])
+    ur = np.zeros((8, 8))
+    ur[:4, 0:2], ur[4:, 2:4], ur[:4, 4:6], ur[4:, 6:8] = r_s, r_s, r_a, r_a
+    return tr, ur, [(slice(0, 8), slice(0, 4)), (slice(8, 14), slice(4, 8))]
+
+
+def _sparse_map(m: np.ndarray, hist: np.ndarray) -> np.ndarray:
+    """m @ state at every sample (hist: n x states x P), summing only m's nonzero entries (the
+    coordinate changes have at most two per row)."""
+    out = np.zeros((hist.shape[0], m.shape[0], hist.shape[2]))
+    for i, j in zip(*np.nonzero(m)):
+        out[:, i] += m[i, j] * hist[:, j]
+    return out
+
+
+def _discretise(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of many systems (a: P x n x n, b: P x n x m):
+    Ad = exp(A dt), Bd = int_0^dt exp(A s) ds B, returned with the designs on the last axis.
+
+    Through each A's eigen-decomposition (the damped car's modes are distinct, so A = V L V^-1):
+    Ad = V exp(L dt) V^-1, Bd = V diag((exp(l dt) - 1) / l) V^-1 B. A design whose eigenvector
+    matrix is ill-conditioned falls back to scipy.linalg.expm of the augmented matrix (the
+    route of linear.time_response).
+    """
+    lam, vec = np.linalg.eig(a)
+    vinv = np.linalg.inv(vec)
+    z = lam * dt
+    e = np.exp(z)
+    phi1 = np.where(np.abs(z) > 1e-8, (e - 1.0) / np.where(z == 0, 1.0, z), 1.0 + z / 2) * dt
+    ad = np.real(np.einsum("pij,pj,pjk->pik", vec, e, vinv, optimize=True))
+    bd = np.real(np.einsum("pij,pj,pjk,pkl->pil", vec, phi1, vinv, b, optimize=True))
+    cond = np.abs(vec).sum(axis=1).max(axis=-1) * np.abs(vinv).sum(axis=1).max(axis=-1)  # 1-norm condition
+    bad = np.flatnonzero(~(cond < 1e8) | ~np.isfinite(ad).all(axis=(1, 2)))
+    for i in bad:
+        n_x, n_u = b.shape[1], b.shape[2]
+        aug = np.zeros((n_x + n_u, n_x + n_u))
+        aug[:n_x, :n_x], aug[:n_x, n_x:] = a[i] * dt, b[i] * dt
+        full = scipy.linalg.expm(aug)
+        ad[i], bd[i] = full[:n_x, :n_x], full[:n_x, n_x:]
+    return np.ascontiguousarray(ad.transpose(1, 2, 0)), np.ascontiguousarray(bd.transpose(1, 2, 0))
+
+
+def _deltas(a_w: np.ndarray, fs_hz: float, windows_s, timing, t0_s: float) -> list[np.ndarray]:
+    """comfort.delta_rms's ``delta`` for each window, along the first axis (time) of ``a_w``:
+    the running RMS over a window starting at each sample (study eq 24), its maximum from the
+    window that ends when the front tyre first feels the bump to the one that starts when the
+    rear tyre leaves it, minus its value at the first of them."""
+    c = np.concatenate([np.zeros((1,) + a_w.shape[1:]), np.cumsum(a_w * a_w, axis=0)])
+    i_hit = int(round((timing.front_first_s - t0_s) * fs_hz))
+    i_end = int(round((timing.rear_last_s - t0_s) * fs_hz))
+    out = []
+    for window_s in windows_s:
+        n = max(int(round(window_s * fs_hz)), 1)
+        i_before = i_hit - n
+        if i_before < 0 or i_end + n > a_w.shape[0]:
+            raise ValueError("the record does not hold the bump's windows")
+        r = np.sqrt(np.maximum(c[i_before + n : i_end + 1 + n] - c[i_before : i_end + 1], 0.0) / n)
+        out.append(np.max(r, axis=0) - r[0])
+    return out
+
+
+def _longest_run(flags: np.ndarray) -> np.ndarray:
+    """Longest run of True along the first axis, in samples, per column."""
+    n = flags.shape[0]
+    index = np.arange(n).reshape((n,) + (1,) * (flags.ndim - 1))
+    last_false = np.maximum.accumulate(np.where(flags, -1, index), axis=0)
+    return np.max(np.where(flags, index - last_false, 0), axis=0)
+
+
+SCREEN_POP_MIN = 100  # the screen's population: the run's, at least this
+SCREEN_GENS = 50  # the screen's generations (the study's scale, on the linear model)
+SCREEN_BOX = REFERENCE  # the screen searches designs within this factor of the (linear) baseline
+
+
+class LinearProblem(Problem):
+    """The study's problem on the linear model (vectorised pymoo problem): the spec's
+    objectives and the travel constraints, the penalty where a linear tyre is off the road
+    longer than the spec allows; with ``box``, one more constraint per objective: no worse than
+    ``box`` x the linear model's own baseline (objective / linear baseline - box <= 0)."""
+
+    def __init__(self, screen: LinearScreen, box: float | None = None):
+        spec = screen.spec
+        n = len(spec.variables)
+        base = screen.problem_arrays(np.ones((1, n)))[0][0]
+        self.box = box if box is not None and np.all((base > 0) & (base < PENALTY)) else None
+        self.base = base
+        super().__init__(n_var=n, n_obj=len(spec.objectives),
+                         n_ieq_constr=len(CONSTRAINT_NAMES) + (len(spec.objectives) if self.box else 0),
+                         xl=np.full(n, spec.lower), xu=np.full(n, spec.upper))
+        self.screen = screen
+
+    def _evaluate(self, x, out, *args, **kwargs):
+        f, g = self.screen.problem_arrays(x)
+        out["F"] = f
+        out["G"] = np.hstack([g, f / self.base - self.box]) if self.box else g
+
+    def __getstate__(self):  # pymoo may deep-copy the problem: never copy the prepared screen
+        state = self.__dict__.copy()
+        state["screen"] = None
+        return state
+
+
+def screen_seeds(spec: StudySpec, pop: int, seed: int, gens: int = SCREEN_GENS,
+                 progress: Callable[[int, int, int, int], None] | None = None,
+                 screen: LinearScreen | None = None) -> tuple[np.ndarray, dict]:
+    """NSGA-II on the linear model: the ``pop`` designs that seed the multibody optimisation,
+    and a record of the screen (designs evaluated, seconds, the model's settings).
+
+    The screen runs a population of max(pop, SCREEN_POP_MIN) for ``gens`` generations from
+    ``seed`` (deterministic: the same seed gives the same seeds, bit for bit) where the linear
+    model predicts a design no worse than ``SCREEN_BOX`` x its own baseline in every objective
+    (constraints; the region of the study's compromise and of the front indicator, and the
+    ratio to its own baseline takes out most of the linear model's bias on the bump), and
+    keeps the final population, cut to ``pop`` by NSGA-II's own survival (feasibility, rank,
+    crowding distance) where it is larger. ``progress(done, total, gen, gens)`` follows the
+    linear evaluations.
+    """
+    from pymoo.algorithms.moo.nsga2 import NSGA2, RankAndCrowding
+
+    t0 = time.perf_counter()
+    screen = screen or LinearScreen(spec)
+    problem = LinearProblem(screen, box=SCREEN_BOX)
+    size = max(pop, SCREEN_POP_MIN)
+    algorithm = NSGA2(pop_size=size)
+    algorithm.setup(problem, termination=("n_gen", gens), seed=seed, verbose=False)
+    total = size * gens
+    while algorithm.has_next():
+        algorithm.next()
+        if progress:
+            progress(int(algorithm.evaluator.n_eval), total, int(algorithm.n_gen - 1), gens)
+    final = algorithm.pop
+    if len(final) > pop:
+        final = RankAndCrowding().do(problem, final, n_survive=pop, random_state=np.random.default_rng(seed))
+    xs = np.array(final.get("X"), dtype=float)
+    feasible = np.all(final.get("G") <= 0, axis=1) & np.all(final.get("F") < PENALTY, axis=1)  # box included
+    record = {"model": "linear 7-DOF (ridesim.optimize.screen)", "algorithm": "nsga2", "population": size,
+              "generations": gens, "box": problem.box, "designs": int(algorithm.evaluator.n_eval),
+              "seeds": int(xs.shape[0]),
+              "feasible_seeds": int(feasible.sum()), "dt_s": screen.dt, "history_s": SCREEN_HISTORY_S,
+              "seconds": time.perf_counter() - t0}
+    return xs, record
+
+
+SEEDS_FORMAT = "ridesim-screen-seeds-1"
+
+
+def save_seeds(path, xs: np.ndarray, record: dict) -> None:
+    """Write the screen's seeds (``screen.npz``: format, X, the record as JSON text), atomically."""
+    import json
+
+    from ridesim.io.atomic import write_npz_atomic
+
+    write_npz_atomic(path, {"format": np.array(SEEDS_FORMAT), "X": np.asarray(xs, dtype=float),
+                            "record": np.array(json.dumps(record, sort_keys=True))})
+
+
+def load_seeds(path, pop: int, n_var: int, lower: float, upper: float) -> tuple[np.ndarray, dict]:
+    """The seeds of a screened run (``--resume``), checked: format, shape, finite, in bounds."""
+    import json
+
+    from ridesim.io.readers import read_npz
+
+    got = read_npz(path, "ridesim screen seeds", ("format", "X", "record"))
+    xs = got["X"]
+    if str(got["format"]) != SEEDS_FORMAT:
+        raise InputError(f"{path}: not ridesim screen seeds (format {str(got['format'])!r}, expected {SEEDS_FORMAT!r})")
+    if xs.ndim != 2 or xs.shape[1] != n_var or not (1 <= xs.shape[0] <= pop):
+        raise InputError(f"{path}: the seeds do not fit the run ({xs.shape}, population {pop}, {n_var} variables)")
+    if not (np.isfinite(xs).all() and (xs >= lower).all() and (xs <= upper).all()):
+        raise InputError(f"{path}: the seeds hold values outside the bounds [{lower}, {upper}]")
+    try:
+        record = json.loads(str(got["record"]))
+    except json.JSONDecodeError:
+        raise InputError(f"{path}: the screen record is not JSON (corrupted)") from None
+    return xs, record

@@ -1,0 +1,210 @@
+"""The linear screen (--screen linear) and the front indicator: the linear objectives against
+MuJoCo where the car stays linear, the batched post-processing against ridesim.comfort, the
+screen through the command line (files, store, resume after a kill), the Monte-Carlo
+hypervolume on an exact case, and bad input."""
+
+import csv
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from ridesim import comfort
+from ridesim.names import AXLE_CORNERS, CORNERS, OBJECTIVE_NAMES, POINTS
+from ridesim.optimize import StudySpec, evaluate_designs
+from ridesim.optimize.indicator import front_indicator, hypervolume, igd_plus
+from ridesim.optimize.screen import LinearScreen, screen_seeds
+from ridesim.optimize.store import Evaluation
+from ridesim.params import load_vehicle
+from roads.spec import RoadSpec
+
+TINY = ["--pop", "8", "--gens", "2", "--seed", "3", "--workers", "1"]  # one process: the fastest for 17 runs
+
+
+@pytest.fixture(scope="module")
+def spec():
+    return StudySpec(load_vehicle("baseline"))
+
+
+@pytest.fixture(scope="module")
+def screen(spec):
+    return LinearScreen(spec)
+
+
+def test_linear_objectives_match_mujoco_where_the_car_stays_linear():
+    # a 10 mm half-sine bump 0.5 m long at 30 km/h: no tyre leaves the road (linear or MuJoCo)
+    spec = StudySpec(load_vehicle("baseline"), road=RoadSpec(bump_shape="half_sine", bump_height_m=0.01,
+                                                             bump_base_m=0.5))
+    lin = LinearScreen(spec).evaluate(np.ones((1, 4)))
+    mb = evaluate_designs(spec, [[1.0, 1.0, 1.0, 1.0]])[0]
+    assert mb.ok and lin.ok[0] and lin.airborne_s.max() == 0.0
+    rel = {o: lin.objectives[0, j] / mb.objectives[o] - 1 for j, o in enumerate(OBJECTIVE_NAMES)}
+    print({o: round(100 * v, 1) for o, v in rel.items()})
+    # measured: f1..f8 -3.7 % to +0.7 % (the MuJoCo car's kinematics), f9..f12 -1.0 % to +0.6 %
+    for o in OBJECTIVE_NAMES[:8]:
+        assert abs(rel[o]) < 0.05, o
+    for o in OBJECTIVE_NAMES[8:]:
+        assert abs(rel[o]) < 0.02, o
+
+
+def test_batched_post_processing_is_ridesim_comfort(spec, screen):
+    xs = np.array([[1.0, 1.0, 1.0, 1.0], [0.6, 1.7, 1.9, 0.55]])
+    batch = screen.evaluate(xs)
+    for i, x in enumerate(xs):
+        sig = screen.signals(x)
+        t0 = float(sig["time_s"][0])
+        points = {p: comfort.point_metrics(sig[f"{p}_az_wk"], screen.fs, screen.lin.wheelbase_m,
+                                           spec.config.speed_kmh, screen.timing, t0) for p in POINTS}
+        static = dict(zip(CORNERS, screen.static))
+        fz = {c: sig[f"{c}_tire_fz_n"] for c in CORNERS}
+        defl = {c: sig[f"{c}_susp_defl_m"] for c in CORNERS}
+        axles = {a: comfort.axle_metrics(fz, static, defl, cs, spec.vehicle.axle(a).limit_travel_m)
+                 for a, cs in AXLE_CORNERS.items()}
+        ref = comfort.objectives(points, axles)
+        np.testing.assert_allclose(batch.objectives[i], [ref[o] for o in OBJECTIVE_NAMES], rtol=1e-9)
+        cons = comfort.travel_constraints(axles)
+        np.testing.assert_allclose(batch.constraints[i], [cons["front_travel"], cons["rear_travel"]], rtol=1e-9)
+
+
+def test_screen_step_and_split_do_not_change_the_model(spec, screen):
+    xs = np.random.default_rng(5).uniform(0.5, 2.0, (6, 4))
+    fine = LinearScreen(spec, dt_s=0.001).evaluate(xs).objectives
+    # the 4 ms step against the run's 1 ms (measured: within 0.5 %)
+    np.testing.assert_allclose(screen.evaluate(xs).objectives, fine, rtol=0.01)
+    # designs evaluated one at a time or together: the same numbers
+    one = np.array([screen.evaluate(x[None]).objectives[0] for x in xs])
+    np.testing.assert_allclose(one, screen.evaluate(xs).objectives, rtol=1e-10)
+
+
+def test_screen_is_deterministic_and_refuses_what_it_cannot_model(spec, screen):
+    a, rec = screen_seeds(spec, 8, seed=4, gens=3, screen=screen)
+    b, _ = screen_seeds(spec, 8, seed=4, gens=3, screen=screen)
+    assert a.shape == (8, 4) and np.array_equal(a, b) and rec["designs"] == 300
+    assert ((a >= 0.5) & (a <= 2.0)).all()
+    from ridesim.errors import InputError
+
+    with pytest.raises(InputError, match="--screen linear"):
+        LinearScreen(StudySpec(load_vehicle("baseline"), variables=("front_spring", "tyre_stiffness")))
+
+
+def test_hypervolume_of_a_known_2d_front():
+    pts = np.array([[0.2, 0.8], [0.5, 0.5], [0.9, 0.1]])
+    # exact: the staircase below (1.1, 1.1): 0.9*0.3 + 0.6*0.3 + 0.2*0.4
+    exact = 0.9 * 0.3 + 0.6 * 0.3 + 0.2 * 0.4
+    hv, se = hypervolume(pts)
+    assert 0 < se < 0.002 * exact
+    assert abs(hv - exact) < 3 * se
+    assert hypervolume(pts[:1]) == (pytest.approx(0.9 * 0.3), 0.0)  # one box: exact
+    assert hypervolume(np.array([[1.2, 0.1]])) == (0.0, 0.0)  # outside the reference point
+    assert igd_plus(pts, pts) == 0.0
+    base = Evaluation("b", [1, 1], True, None, {"f1": 2.0, "f2": 4.0}, {"front_travel": -1.0})
+    front = [Evaluation(str(i), [0, 0], True, None, {"f1": 2 * p[0], "f2": 4 * p[1]}, {"front_travel": -1.0})
+             for i, p in enumerate(pts)]
+    infeasible = Evaluation("x", [0, 0], True, None, {"f1": 0.0, "f2": 0.0}, {"front_travel": 0.1})
+    block = front_indicator(front + [infeasible, base], base, ("f1", "f2"), pareto_set=front[1:])
+    assert block["hypervolume"] == pytest.approx(hv) and block["points"] == 3  # the infeasible one is ignored
+    assert block["pareto_set_points"] == 2 and block["pareto_set_hypervolume"] < hv
+
+
+def _run(out, *extra, check=True):
+    r = subprocess.run([sys.executable, "-m", "ridesim", "optimize", *TINY, *extra, "--out", str(out)],
+                       capture_output=True, text=True)
+    if check:
+        assert r.returncode == 0, r.stderr[-3000:]
+    return r
+
+
+def _rows(db) -> int:
+    if not db.exists():
+        return 0
+    try:
+        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as con:
+            return con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
+
+
+def _csv(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.fixture(scope="module")
+def screened(tmp_path_factory):
+    out = tmp_path_factory.mktemp("screen") / "screened"
+    r = _run(out, "--screen", "linear")
+    return out, r
+
+
+def test_screened_run_end_to_end(screened, tmp_path):
+    out, r = screened
+    plain = tmp_path / "plain"
+    _run(plain)
+    files = {p.name for p in out.iterdir()}
+    assert files - {p.name for p in plain.iterdir()} == {"screen.npz"}  # the same files, and the seeds
+    assert {p.name for p in plain.iterdir()} <= files
+    best = json.loads((out / "best.json").read_text())
+    seeds = np.load(out / "screen.npz")["X"]
+    assert best["screen"]["designs"] == 100 * 50 and best["screen"]["seeds"] == 8 == seeds.shape[0]
+    # only multibody evaluations are stored: the baseline and the two generations of 8
+    with sqlite3.connect(out / "evaluations.sqlite") as con:
+        stored = [json.loads(x) for (x,) in con.execute("SELECT x FROM evaluations")]
+    assert len(stored) == best["evaluations_stored"] <= 17
+    assert all(list(s) in [list(map(float, x)) for x in stored] for s in seeds)  # the seeds were simulated
+    for run in (out, plain):
+        block = json.loads((run / "best.json").read_text())["indicator"]
+        assert block["reference"] == 1.1 and block["samples"] > 0 and block["hypervolume"] >= 0
+    lines = r.stderr.splitlines()
+    assert any(line.startswith("screen") for line in lines) and any(line.startswith("multibody") for line in lines)
+    assert all(len(line) <= 80 for line in lines), max(lines, key=len)
+    assert "ev/s" in lines[-1] and "ETA" in lines[-1]
+
+
+def test_screened_run_resumes_after_a_kill(screened, tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "ridesim", "optimize", *TINY, "--screen", "linear", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    db = out / "evaluations.sqlite"
+    deadline = time.time() + 120
+    while _rows(db) < 11 and time.time() < deadline and proc.poll() is None:  # inside generation 2
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    stored = _rows(db)
+    assert 9 < stored < 17, stored
+    _run(out, "--screen", "linear", "--resume")
+    best = json.loads((out / "best.json").read_text())
+    assert best["simulated_this_session"] == best["evaluations_stored"] - stored  # nothing lost or repeated
+    assert _csv(out / "pareto.csv") == _csv(screened[0] / "pareto.csv")  # the same optimisation
+    r = _run(out, "--resume", check=False)  # the same folder without the screen: other options
+    assert r.returncode == 2 and "--resume" in r.stderr
+
+
+def test_bad_screen_option_exit_2(tmp_path):
+    for args in (["--screen", "quadratic"], ["--screen", "linear", "--variables", "front_spring,tyre_stiffness"]):
+        r = subprocess.run([sys.executable, "-m", "ridesim", "optimize", *args, "--out", str(tmp_path / "x")],
+                           capture_output=True, text=True)
+        assert r.returncode == 2, r.stderr[-500:]
+        assert "--screen" in r.stderr and "Traceback" not in r.stderr
+        assert not (tmp_path / "x" / "evaluations.sqlite").exists()
+
+
+def test_resume_refuses_damaged_seeds(screened, tmp_path):
+    import shutil
+
+    for label, damage in (("truncated", lambda p: p.write_bytes(p.read_bytes()[:100])),
+                          ("foreign", lambda p: np.savez(p, format=np.array("something else"), X=np.ones((8, 4)),
+                                                         record=np.array("{}")))):
+        folder = tmp_path / label
+        shutil.copytree(screened[0], folder)
+        damage(folder / "screen.npz")
+        before = (folder / "best.json").read_text()
+        r = _run(folder, "--screen", "linear", "--resume", check=False)
+        assert r.returncode == 2 and "screen.npz" in r.stderr and "Traceback" not in r.stderr, (label, r.stderr)
+        assert (folder / "best.json").read_text() == before

@@ -4,7 +4,7 @@ Runs ``run_optimization`` in this process with timers around its parts and print
 split: simulation in the workers (summed evaluation wall / workers), waiting for the pool
 beyond that (process-pool IPC, stragglers), store commits, pymoo (survival, mating), the
 per-generation statistics and checkpoint, and the final results/plots.
-Run: python scripts/profile_optimize.py [--pop 40 --gens 4] [--workers 2] [--scheduler local]
+Run: python scripts/profile_optimize.py [--pop 40 --gens 4] [--workers 2] [--scheduler local] [--former]
 """
 
 import argparse
@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ridesim.optimize import Settings, StudySpec, driver, store
 from ridesim.params import load_vehicle
+from ridesim.sim.config import SimConfig
 
 TIMERS: dict[str, float] = {}
 
@@ -37,6 +38,7 @@ def main():
     ap.add_argument("--gens", type=int, default=4)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--scheduler", default=None, help="'local' starts a 2-worker Dask LocalCluster")
+    ap.add_argument("--former", action="store_true", help="the former start: static, 1 s lead (before/after)")
     a = ap.parse_args()
     cluster = None
     scheduler = a.scheduler
@@ -51,7 +53,8 @@ def main():
     timed(driver, "_population_stats", "generation statistics")
     timed(driver, "save_state", "checkpoint")
     timed(driver, "write_results", "results and plots")
-    spec = StudySpec(load_vehicle("baseline"))
+    config = SimConfig(speed_kmh=30.0, start="static", lead_s=1.0) if a.former else SimConfig(speed_kmh=30.0)
+    spec = StudySpec(load_vehicle("baseline"), config=config)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         driver.run_optimization(spec, Settings(pop=a.pop, gens=a.gens, workers=a.workers, scheduler=scheduler),
@@ -76,7 +79,8 @@ def main():
     rows["pymoo and the rest of the driver"] = wall - evaluator - sum(v for k, v in TIMERS.items()
                                                                       if k not in ("store commits", "store lookups"))
     route = f"Dask LocalCluster {parallel} workers" if cluster else f"process pool {parallel} workers"
-    print(f"pop {a.pop} x {a.gens} gens, {n} evaluations, {route}: wall {wall:.1f} s, "
+    start = "former start (static, 1 s lead)" if a.former else "steady start (0.1 s lead)"
+    print(f"{start}, pop {a.pop} x {a.gens} gens, {n} evaluations, {route}: wall {wall:.1f} s, "
           f"{1000 * wall / n:.1f} ms per evaluation")
     for key, value in rows.items():
         print(f"  {key:<66s} {value:7.2f} s  {100 * value / wall:5.1f} %")

@@ -88,6 +88,7 @@ ROAD_POINT = "road_point"
 WHEEL_REL = "wheel_rel"  # sensor: hub position in the body frame
 HUB_POS = "hub_pos"  # sensor: hub position in the world
 TYRE_FZ = "tyre_fz"  # sensor: tyre actuator force
+TYRE_LENGTH = "tyre_length"  # sensor: tyre tendon length (its quadratic spring's share of the load)
 TYRE_CONTACT = "tyre_contact"  # sensor: tyre contact force
 TYRE_BOTTOM = "tyre_bottom"  # actuator: bottoming of the rim through the tyre
 BELT = "belt"  # ring tyre: belt body and its vertical slide
@@ -109,7 +110,7 @@ def point_acc_sensor(point: str) -> str:
 def corner_names(corner: str) -> dict[str, str]:
     """Names of the parts every corner has (passed into the templates)."""
     parts = (HUB, WHEEL, WHEEL_SPIN, TYRE, TYRE_VISUAL, ROAD, ROAD_POINT, WHEEL_REL, HUB_POS, TYRE_FZ,
-             TYRE_CONTACT, TYRE_BOTTOM, BELT, BELT_POINT, RIM, RIM_FZ)
+             TYRE_LENGTH, TYRE_CONTACT, TYRE_BOTTOM, BELT, BELT_POINT, RIM, RIM_FZ)
     return {p: corner_part(corner, p) for p in parts}
 
 

@@ -3,8 +3,10 @@ others on a long smooth wave, bottoms on the rim, and bad tyre input is refused.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -12,8 +14,10 @@ import pytest
 
 import ridesim
 from ridesim.errors import InputError
+from ridesim.model.build import build_car, flat_road_ctrl
+from ridesim.model.report import tyre_spring_load
 from ridesim.model.tyre_elements import segments
-from ridesim.names import CORNERS, HUB, POINTS, corner_part
+from ridesim.names import CORNERS, HUB, POINTS, ROAD, TYRE, TYRE_FZ, corner_part
 from ridesim.sim.couplings import ALIASES, COUPLINGS, DEFAULT
 
 ROAD_FOLLOWING = [name for name in COUPLINGS if name != "contact"]
@@ -47,6 +51,39 @@ def test_law_segments_interpolate_the_law_and_keep_the_static_load(vehicle):
     linear = t.model_copy(update={"quadratic_stiffness_coeff": 0.0})
     one = [(s.offset_m, s.stiffness_n_per_m) for s in segments(linear, statics)]
     assert one == [(0.0, t.vertical_stiffness_n_per_m)]
+
+
+def test_tendon_tyre_elements_are_the_law_in_mujoco(vehicle):
+    """The tendon tyre's actuator plus its tendon spring give the MF law (bottoming included) at
+    every deflection, zero off the road; and MuJoCo's spring force is the one the tyre load
+    reports (its polynomial stiffness's sign convention is pinned here)."""
+    car = build_car(vehicle)
+    m, d = car.model, mujoco.MjData(car.model)
+    d.qpos[:] = car.qpos_eq
+    d.ctrl[:] = flat_road_ctrl(m, vehicle)
+    tendon = m.tendon(corner_part("fl", TYRE)).id
+    road = m.body_mocapid[m.body(corner_part("fl", ROAD)).id]
+    mujoco.mj_forward(m, d)
+    free = m.tendon_lengthspring[tendon, 0]  # the spring's free length is the actuator's (flat road)
+    assert d.ctrl[m.actuator(corner_part("fl", TYRE)).id] == pytest.approx(free, abs=1e-12)
+    for deflection in (-0.01, 0.0, 0.004, 0.0165, 0.05, 0.12):  # off the road .. on the rim
+        for _ in range(3):  # raise the road point until the tendon has that deflection (it is near vertical)
+            d.mocap_pos[road, 2] += d.ten_length[tendon] - (free - deflection)
+            mujoco.mj_forward(m, d)
+        total = d.sensordata[m.sensor(corner_part("fl", TYRE_FZ)).adr[0]] + tyre_spring_load(m, d.sensordata, "fl")
+        assert total == pytest.approx(float(vehicle.tyre.force_n(deflection)), rel=1e-6, abs=1e-6)
+        # MuJoCo's own passive force on the tendon (the spring's generalised force on the tyre's path)
+        passive = d.qfrc_passive.copy()
+        saved = m.tendon_stiffnesspoly[tendon].copy()
+        m.tendon_stiffnesspoly[tendon] = 0.0
+        mujoco.mj_forward(m, d)
+        m.tendon_stiffnesspoly[tendon] = saved
+        jac = np.zeros(m.nv)  # the tendon's Jacobian row (stored sparse)
+        adr, nnz = m.ten_J_rowadr[tendon], m.ten_J_rownnz[tendon]
+        jac[m.ten_J_colind[adr : adr + nnz]] = d.ten_J[adr : adr + nnz]
+        spring = float((passive - d.qfrc_passive) @ jac / (jac @ jac))
+        assert spring == pytest.approx(float(tyre_spring_load(m, d.sensordata, "fl")), rel=1e-9, abs=1e-9)
+    assert m.nu == 1 + 4 * 2  # drive, and per corner the linear element and bottoming
 
 
 def test_long_smooth_wave_same_response_in_every_road_following_model(vehicle):
@@ -162,3 +199,27 @@ def test_tyre_rig_command_compares_every_model(tmp_path):
         assert bump["rig"]["peak_effective_height_m"] < 0.06
     assert (tmp_path / "rig" / "plots" / "models_vs_rig.png").stat().st_size > 20_000
     assert (tmp_path / "rig" / "front" / "cleat_60mm.csv").exists()
+
+
+@pytest.mark.parametrize("preset", ["baseline", "baseline_dw", "compact"])
+def test_tendon_spring_keeps_every_objective_within_0p1_percent_of_the_segment_law(preset):
+    """Issue 14 replaced the tendon tyre's 20 chord segments per corner (within 10 N of the law)
+    by the exact law (one actuator and the tendon's quadratic spring): every objective of 20
+    designs per preset stays within 0.1 % of the segment law's (tests/data, computed on main
+    13887a1). A later change of the physics that moves them is a new reference, not a fix here."""
+    from ridesim.optimize import StudySpec
+    from ridesim.sim.simulate import simulate
+    from ridesim.summary import build_summary
+
+    ref = json.loads((Path(__file__).parent / "data" / "objectives_segment_tyre.json").read_text())
+    spec = StudySpec(ridesim.load_vehicle(preset))
+    road = spec.road.build()
+    worst = 0.0
+    for design in ref["designs"][preset]:
+        v = spec.vehicle_for(design["x"])
+        res = simulate(v, road, spec.config)
+        assert res.ok, res.error
+        objectives = build_summary(res, v, road, spec.config)["objectives"]
+        got = np.array([objectives[o] for o in ref["objectives"]])
+        worst = max(worst, float(np.max(np.abs(got / np.array(design["f"]) - 1.0))))
+    assert worst < 1e-3, f"largest relative change {100 * worst:.3f} %"

@@ -16,7 +16,7 @@ import numpy as np
 
 from ridesim import names
 from ridesim.model.suspensions import suspension_of
-from ridesim.model.tyre_elements import ROAD_POINT_DEPTH_M, belt_context, tyre_actuators
+from ridesim.model.tyre_elements import ROAD_POINT_DEPTH_M, belt_context, tyre_actuators, tyre_spring
 from ridesim.params import GRAVITY, Vehicle
 
 # how the tyres meet the road in the rendered model: road-following tendons (from the hub, or
@@ -92,6 +92,7 @@ def render(
     ]
     ring = tyres == "ring"
     tyre_ctx = []
+    spring = None if rig else tyre_spring(vehicle, tyres)  # the rig's tyres carry no load (zero controls)
     for c in names.CORNERS:
         axle = names.CORNER_AXLE[c]
         acts = tyre_actuators(vehicle, c, axle, tyres) if tyres != "geom" else []
@@ -101,6 +102,8 @@ def render(
             "actuators": [{"name": a.name, "tendon": a.tendon, "k": a.element.stiffness_n_per_m, "c": a.damping}
                           for a in acts],
             "ring": ring,
+            # the law's quadratic term: MuJoCo's polynomial tendon stiffness below the free length
+            "spring": None if spring is None else {"free": spring.free_length_m, "p1": -spring.quadratic_n_per_m2},
             "force_max": 1.0e6,
         })
     axles = []

@@ -3,16 +3,31 @@
 from __future__ import annotations
 
 import mujoco
+import numpy as np
 
 from ridesim.model.suspensions import suspension_of
-from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNERS, HUB, TYRE_FZ, corner_part
+from ridesim.model.tyre_elements import Spring
+from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNERS, HUB, TYRE_FZ, TYRE_LENGTH, corner_part
 from ridesim.params import GRAVITY, Vehicle
+
+
+def tyre_spring_load(m: mujoco.MjModel, sensordata: np.ndarray, corner: str):
+    """The tyre tendon spring's share of a corner's tyre load (N; ridesim.model.tyre_elements),
+    from its length sensor in ``sensordata`` (one row, or rows on the first axis); 0 when the
+    tyre has no spring (a linear tyre, the ring)."""
+    sensor = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, corner_part(corner, TYRE_LENGTH))
+    if sensor < 0:
+        return 0.0
+    tendon = int(m.sensor_objid[sensor])
+    spring = Spring(float(m.tendon_lengthspring[tendon, 0]), -float(m.tendon_stiffnesspoly[tendon, 0]))
+    return spring.force_n(np.asarray(sensordata)[..., m.sensor_adr[sensor]])
 
 
 def static_tyre_loads(m: mujoco.MjModel, d: mujoco.MjData) -> dict[str, float]:
     """Tyre loads of a road-following car (N, per corner): every element of the tyre's law
-    (the tyre tendon's actuator force sensor), with d after mj_forward."""
-    return {c: float(d.sensordata[m.sensor(corner_part(c, TYRE_FZ)).adr[0]]) for c in CORNERS}
+    (the tyre tendon's actuator force sensor and its spring), with d after mj_forward."""
+    return {c: float(d.sensordata[m.sensor(corner_part(c, TYRE_FZ)).adr[0]] + tyre_spring_load(m, d.sensordata, c))
+            for c in CORNERS}
 
 
 def lever_rule_loads(m: mujoco.MjModel, d: mujoco.MjData, vehicle: Vehicle) -> dict[str, float]:

@@ -1,22 +1,36 @@
-"""The tyre's vertical law as MuJoCo elements: compression-only affine actuators on the tyre
-tendon, a bottoming element, and the rigid-ring belt of the ``ring`` coupling.
+"""The tyre's vertical law as MuJoCo elements: the tyre tendon's own quadratic spring and a
+compression-only affine actuator (road-following tyre), a bottoming element, and the rigid-ring
+belt of the ``ring`` coupling.
 
-MuJoCo actuators are affine in the tendon length, so the MF-Tyre law F(delta) (quadratic term,
-ridesim.params.schema.Tyre) is realised as a sum of compression-only segments,
-    F = sum_i k_i max(0, delta - delta_i),
-which interpolates the law exactly at its nodes: 0, the static deflection of each axle (so
-static loads are exact; with nodes 2 mm either side, so the stiffness about the static state
-is the law's tangent) and a uniform grid up to the bottoming depth (node spacing 8 mm: at most
-10 N from the law between nodes for the TNO tyre). A linear tyre is one segment.
-Bottoming is one more segment of ``bottom_stiffness`` from the bottoming depth on. Every
-element is native to MuJoCo, so ``mujoco.rollout`` still runs the whole run.
+Road-following tyre (``tendon``): the MF-Tyre law F(delta) = k1 delta + k2 delta^2
+(ridesim.params.schema.Tyre: k1 = Fz0 qFz1 / R0, k2 = Fz0 qFz2 / R0^2) is realised exactly by two
+native elements on the tyre tendon:
+  - an affine actuator k1 (ctrl - L) - c_t dL/dt clamped to F >= 0: the linear term and the
+    tyre damping, which act only while the tyre pushes;
+  - the tendon's passive spring with MuJoCo's polynomial stiffness (``stiffness="0 -k2"``) and a
+    dead band from the free length up (``springlength="L_free 2 L_free"``): k2 delta^2 while
+    compressed, nothing once the tyre has left the road (MuJoCo's passive force on a tendon of
+    length L below the band is -(k (L - L_free) + p1 (L - L_free)^2), so p1 = -k2).
+MuJoCo has no sensor of a tendon's passive force: the spring's share of the tyre load comes from
+the tendon's length sensor through ``spring_force_n`` (the same expression), so the reported load
+is the whole law. Against the former realisation (20 compression-only chord segments per corner,
+within 10 N of the law) the law is exact, a run costs 12.7 instead of 16.2 us per step and the
+point accelerations move by 0.07 % RMS (README, issue 14).
 
 Ring (MF-Swift's rigid ring, reduced to the vertical direction): a belt body of the belt mass
 on a vertical slide from the wheel carrier, held by the sidewall (stiffness C_bz from the
 belt's vertical mode with the rim fixed, C_bz = m_b (2 pi f_belt)^2, damping from its damping
 ratio), and a residual element from the belt to the road that, in series with the sidewall,
-gives the tyre's law: residual deflection r(F) = delta(F) - F / C_bz. Bottoming acts from the
-hub (the rim) to the road, bypassing the belt.
+gives the tyre's law: residual deflection r(F) = delta(F) - F / C_bz. That law is not a
+polynomial in r, so it stays a sum of compression-only segments,
+    F = sum_i k_i max(0, r - r_i),
+which interpolates it exactly at its nodes: 0, the static deflection of each axle (so static
+loads are exact; with nodes 2 mm either side, so the stiffness about the static state is the
+law's tangent) and a uniform grid up to the bottoming depth (node spacing 8 mm: at most 10 N
+from the law between nodes for the TNO tyre). A linear tyre is one segment either way.
+Bottoming is one more segment of ``bottom_stiffness`` from the bottoming depth on (from the hub,
+bypassing the belt, for the ring). Every element is native to MuJoCo, so ``mujoco.rollout``
+still runs the whole run.
 """
 
 from __future__ import annotations
@@ -39,6 +53,29 @@ class Segment:
 
     offset_m: float
     stiffness_n_per_m: float
+
+
+@dataclass(frozen=True)
+class Spring:
+    """The tyre tendon's passive spring: force k2 max(0, free_length - L)^2."""
+
+    free_length_m: float
+    quadratic_n_per_m2: float
+
+    def force_n(self, length_m):
+        """Its force (N, pushing) at tendon length(s) ``length_m``."""
+        compression = np.maximum(self.free_length_m - np.asarray(length_m, dtype=float), 0.0)
+        return self.quadratic_n_per_m2 * compression * compression
+
+
+def linear_stiffness_n_per_m(tyre) -> float:
+    """k1: the law's slope at first contact (MF: Fz0 qFz1 / R0; a linear tyre's stiffness)."""
+    return _without_bottoming(tyre).stiffness_n_per_m(0.0)
+
+
+def quadratic_stiffness_n_per_m2(tyre) -> float:
+    """k2 of F = k1 delta + k2 delta^2 (MF: Fz0 qFz2 / R0^2; 0 for a linear tyre)."""
+    return tyre.nominal_load_n * tyre.quadratic_stiffness_coeff / tyre.unloaded_radius_m**2
 
 
 def _nodes(tyre, static_deflections: list[float]) -> np.ndarray:
@@ -115,8 +152,10 @@ def tyre_actuators(vehicle, corner: str, axle: str, tyres: str) -> list[Actuator
     # equilibrium: its reference is shifted by the sidewall's static compression
     shift = vehicle.static_corner_load_n(axle) / c_bz if ring else 0.0
     base = ROAD_POINT_DEPTH_M + tyre.unloaded_radius_m
+    # the tendon tyre's quadratic term is the tendon's own spring (tyre_spring): one element here
+    elements = segments(tyre, statics, c_bz) if ring else [Segment(0.0, linear_stiffness_n_per_m(tyre))]
     out = []
-    for i, seg in enumerate(segments(tyre, statics, c_bz)):
+    for i, seg in enumerate(elements):
         name = names.tyre_segment(corner, i)
         out.append(Actuator(name, names.corner_part(corner, names.TYRE), seg, base - shift - seg.offset_m,
                             tyre.vertical_damping_n_s_per_m if i == 0 else 0.0))
@@ -125,6 +164,16 @@ def tyre_actuators(vehicle, corner: str, axle: str, tyres: str) -> list[Actuator
         tendon = names.corner_part(corner, names.RIM if ring else names.TYRE)
         out.append(Actuator(names.corner_part(corner, names.TYRE_BOTTOM), tendon, bottom, base - bottom.offset_m, 0.0))
     return out
+
+
+def tyre_spring(vehicle, tyres: str) -> Spring | None:
+    """The quadratic term of a road-following ``tendon`` tyre's law as the tyre tendon's passive
+    spring (free at the unloaded radius above a flat road at height 0); None for a linear tyre
+    or the ring (whose residual law is segments)."""
+    k2 = quadratic_stiffness_n_per_m2(vehicle.tyre)
+    if tyres != "tendon" or k2 == 0.0:
+        return None
+    return Spring(ROAD_POINT_DEPTH_M + vehicle.tyre.unloaded_radius_m, k2)
 
 
 def belt_context(vehicle, axle: str) -> dict:

@@ -26,6 +26,7 @@ from scipy import signal
 from ridesim import comfort
 from ridesim.errors import RunFailed
 from ridesim.model.build import BuiltCar
+from ridesim.model.report import tyre_spring_load
 from ridesim.names import (
     BODY_JOINTS,
     BODY_VX_SENSOR,
@@ -219,7 +220,7 @@ def finish_run(setup: RunSetup, states: np.ndarray | None, sensordata: np.ndarra
         sig[road_z(corner)] = prep.road_z[corner][sel]
     for corner in CORNERS:
         load = sum(corner_col(corner, part, prep.tyre_component)[sel] for part in prep.tyre_sensors)
-        sig[tire_fz(corner)] = prep.tyre_sign * load
+        sig[tire_fz(corner)] = prep.tyre_sign * load + tyre_spring_load(m, sd[sel], corner)
     for corner in CORNERS:
         sig[susp_defl(corner)] = corner_col(corner, WHEEL_REL, 2)[sel] - car.wheel_rel_z0[corner]
     n_rec = sel.size

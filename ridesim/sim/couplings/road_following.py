@@ -1,8 +1,9 @@
 """What the road-following couplings share: a tyre tendon from the hub (or the ring's belt) to a
 road point that follows the *effective* road under the wheel.
 
-Each tyre is the tyre's vertical law as compression-only actuators on that tendon
-(ridesim.model.tyre_elements: the MF quadratic term as segments, and bottoming). The
+Each tyre is the tyre's vertical law as native elements on that tendon
+(ridesim.model.tyre_elements: a compression-only actuator with the damping, the quadratic term
+as the tendon's spring, or the ring's segments, and bottoming). The
 couplings differ only in the effective road (ridesim.sim.road_input: point, disc envelope,
 tandem cam) and in the ring's belt. The speed is constant, so the road-point trajectories
 are known before the run and are fed to ``mujoco.rollout`` as mocap controls: no collision

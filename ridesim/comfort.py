@@ -121,8 +121,8 @@ def mtvv(a_w, fs_hz: float, window_s: float = MTVV_WINDOW_S) -> float:
 
 def vdv(a_w, fs_hz: float) -> float:
     """Vibration dose value (integral of a_w^4 dt)^(1/4), m/s^1.75; no division by T."""
-    a_w = np.asarray(a_w, dtype=float)
-    return float((np.sum(a_w**4) / fs_hz) ** 0.25)
+    a2 = np.square(np.asarray(a_w, dtype=float))  # squared twice: a float power is 10 x slower
+    return float((np.sum(a2 * a2) / fs_hz) ** 0.25)
 
 
 def crest_factor(a_w) -> float:

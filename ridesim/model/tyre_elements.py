@@ -6,13 +6,14 @@ Road-following tyre (``tendon``): the MF-Tyre law F(delta) = k1 delta + k2 delta
 (ridesim.params.schema.Tyre: k1 = Fz0 qFz1 / R0, k2 = Fz0 qFz2 / R0^2) is realised exactly by two
 native elements on the tyre tendon:
   - an affine actuator k1 (ctrl - L) - c_t dL/dt clamped to F >= 0: the linear term and the
-    tyre damping, which act only while the tyre pushes;
+    tyre damping, which act only while the tyre pushes (in rebound the damping cancels at most
+    the linear term; the segments clamped it against their first chord, 2.6 % stiffer);
   - the tendon's passive spring with MuJoCo's polynomial stiffness (``stiffness="0 -k2"``) and a
     dead band from the free length up (``springlength="L_free 2 L_free"``): k2 delta^2 while
     compressed, nothing once the tyre has left the road (MuJoCo's passive force on a tendon of
     length L below the band is -(k (L - L_free) + p1 (L - L_free)^2), so p1 = -k2).
 MuJoCo has no sensor of a tendon's passive force: the spring's share of the tyre load comes from
-the tendon's length sensor through ``spring_force_n`` (the same expression), so the reported load
+the tendon's length sensor through ``Spring.force_n`` (the same expression), so the reported load
 is the whole law. Against the former realisation (20 compression-only chord segments per corner,
 within 10 N of the law) the law is exact, a run costs 12.7 instead of 16.2 us per step and the
 point accelerations move by 0.07 % RMS (README, issue 14).

@@ -253,14 +253,16 @@ def run_optimization(spec: StudySpec, settings: Settings, out: Path,
             if state_path.exists():
                 state = load_state(state_path)
         seeds, screen_record = None, None
-        if screen is not None:
-            seeds, screen_record = _seeds(spec, settings, screen, seeds_path if resuming else None, report)
-        # every file is checked (and the state rebuilt from the store) before anything is written
-        algorithm = make_algorithm(settings.algorithm, settings.pop, len(spec.objectives), settings.seed, seeds)
-        # a cluster that cannot be reached is refused before the store is touched
+        # a cluster that cannot be reached is refused before the store is touched; local workers
+        # start (and warm their caches) while the screen runs
         runner = DaskRunner(settings.scheduler) if settings.scheduler else LocalRunner(settings.workers)
         store = None
         try:
+            runner.warm(spec)
+            if screen is not None:
+                seeds, screen_record = _seeds(spec, settings, screen, seeds_path if resuming else None, report)
+            # every file is checked (and the state rebuilt from the store) before anything is written
+            algorithm = make_algorithm(settings.algorithm, settings.pop, len(spec.objectives), settings.seed, seeds)
             store = EvalStore(store_path, must_exist=state is not None)
             evaluator = Evaluator(spec, store, None)
             algorithm.setup(SuspensionProblem(spec, evaluator), termination=("n_gen", settings.gens),

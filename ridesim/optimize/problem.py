@@ -17,6 +17,7 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from ridesim.errors import InputError
+from ridesim.model.build import build_car
 from ridesim.names import CONSTRAINT_NAMES, DESIGN_VARIABLES, OBJECTIVE_NAMES, STUDY_VARIABLES
 from ridesim.optimize.store import Evaluation
 from ridesim.params import Vehicle, apply_scale, validate
@@ -85,6 +86,13 @@ class StudySpec:
         raw = apply_scale(self.vehicle.model_dump(mode="json"),
                           {name: float(f) for name, f in zip(self.variables, x)})
         return validate(raw, source="design")
+
+
+def warm_up(spec: StudySpec) -> None:
+    """Fill a worker's caches (the road, the baseline car's geometry stage) before its first
+    designs; results do not depend on it (a cached build equals one from scratch)."""
+    spec.road.build()
+    build_car(spec.vehicle, timestep_s=spec.config.timestep_s)
 
 
 def evaluate_designs(spec: StudySpec, xs: list[list[float]]) -> list[Evaluation]:

@@ -10,7 +10,7 @@ import os
 from collections.abc import Iterator
 
 from ridesim.errors import InputError
-from ridesim.optimize.problem import StudySpec, evaluate_designs
+from ridesim.optimize.problem import StudySpec, evaluate_designs, warm_up
 from ridesim.optimize.store import Evaluation
 
 
@@ -25,6 +25,13 @@ class LocalRunner:
         self.pool = None
         if self.workers > 1:
             self.pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+
+    def warm(self, spec: StudySpec) -> None:
+        """Start the workers now and let each build the road and the car's geometry stage (the
+        caches every evaluation reuses), without waiting: start-up overlaps the caller's work."""
+        if self.pool is not None:
+            for _ in range(self.workers):
+                self.pool.submit(warm_up, spec)
 
     def map(self, spec: StudySpec, chunks: list[list]) -> Iterator[list[Evaluation]]:
         """Evaluate chunks of designs; yields each chunk's evaluations as it finishes."""
@@ -58,6 +65,9 @@ class DaskRunner:
             self.client = Client(address, timeout="20s")
         except OSError as exc:
             raise InputError(f"--scheduler {address}: cannot connect ({exc})") from None
+
+    def warm(self, spec: StudySpec) -> None:
+        """Nothing to start: the cluster's workers are running (they warm on their first chunk)."""
 
     def map(self, spec: StudySpec, chunks: list[list]) -> Iterator[list[Evaluation]]:
         """Evaluate chunks of designs; yields each chunk's evaluations as it finishes."""

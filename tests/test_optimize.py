@@ -2,8 +2,6 @@
 
 import csv
 import json
-import os
-import signal
 import sqlite3
 import subprocess
 import sys
@@ -11,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.kill import kill_after
 
 from ridesim.optimize import Settings, StudySpec, run_optimization
 from ridesim.params import load_vehicle
@@ -83,27 +82,11 @@ def test_dask_cluster_gives_the_same_result(local_run, tmp_path):
         json.loads((local_run / "best.json").read_text())["best"]
 
 
-def _rows(db) -> int:
-    if not db.exists():
-        return 0
-    try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as con:
-            return con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
-
-
 def test_kill_mid_generation_and_resume(local_run, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "ridesim", "optimize", *SMALL, "--workers", "2", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     db = out / "evaluations.sqlite"
-    deadline = time.time() + 120
-    while _rows(db) < 18 and time.time() < deadline and proc.poll() is None:  # inside generation 2
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    stored = _rows(db)
+    stored = kill_after(cmd, db, 18)  # inside generation 2
     assert 13 < stored < 37, stored
     r = optimize(out, "--workers", "2", check=False)
     assert r.returncode == 2 and "--resume" in r.stderr  # a plain re-run does not clobber it

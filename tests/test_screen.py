@@ -5,15 +5,13 @@ hypervolume on an exact case, and bad input."""
 
 import csv
 import json
-import os
-import signal
 import sqlite3
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
+from helpers.kill import kill_after
 
 from ridesim import comfort
 from ridesim.names import AXLE_CORNERS, CORNERS, OBJECTIVE_NAMES, POINTS
@@ -120,16 +118,6 @@ def _run(out, *extra, check=True):
     return r
 
 
-def _rows(db) -> int:
-    if not db.exists():
-        return 0
-    try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as con:
-            return con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
-
-
 def _csv(path):
     with open(path) as fh:
         return list(csv.DictReader(fh))
@@ -169,14 +157,7 @@ def test_screened_run_end_to_end(screened, tmp_path):
 def test_screened_run_resumes_after_a_kill(screened, tmp_path):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "ridesim", "optimize", *TINY, "--screen", "linear", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    db = out / "evaluations.sqlite"
-    deadline = time.time() + 120
-    while _rows(db) < 11 and time.time() < deadline and proc.poll() is None:  # inside generation 2
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
-    stored = _rows(db)
+    stored = kill_after(cmd, out / "evaluations.sqlite", 11)  # inside generation 2
     assert 9 < stored < 17, stored
     _run(out, "--screen", "linear", "--resume")
     best = json.loads((out / "best.json").read_text())

@@ -71,7 +71,7 @@ class Spring:
 
 def linear_stiffness_n_per_m(tyre) -> float:
     """k1: the law's slope at first contact (MF: Fz0 qFz1 / R0; a linear tyre's stiffness)."""
-    return _without_bottoming(tyre).stiffness_n_per_m(0.0)
+    return tyre.stiffness_n_per_m(0.0)  # the tangent below bottoming
 
 
 def quadratic_stiffness_n_per_m2(tyre) -> float:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers.kill import stored_evaluations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
@@ -23,6 +24,7 @@ from ridesim.params import load_vehicle
 from ridesim.sim.simulate import SimConfig, simulate
 from roads import make_course
 from roads.errors import RoadError
+from roads.iso8608 import band_std_m
 
 WILD = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
@@ -80,7 +82,12 @@ def test_road_inputs_are_refused_clearly_or_give_a_sane_road(course, iso_class, 
         assert str(exc)
         return
     assert np.isfinite(road.z_m).all() and road.z_m.shape == (road.y_m.size, road.x_m.size)
-    assert np.abs(road.z_m).max() < 1.0
+    # sane heights: within 6 standard deviations of the class's band (class H: 0.49 m, so a
+    # 250 m class H road reaches 1.4-2 m) plus the obstacle
+    cls = road.meta["iso_class"]
+    rough = 6.0 * band_std_m(cls) if cls else 0.0
+    obstacle = abs(road.meta["bump"]["height_m"]) if road.meta["bump"] else 0.0
+    assert np.abs(road.z_m).max() < rough + obstacle + 1e-9
 
 
 RUNNER = CliRunner()
@@ -237,7 +244,7 @@ def test_dask_worker_killed_mid_run(tmp_path):
         db = tmp_path / "dask" / "evaluations.sqlite"
         deadline = time.time() + 120
         while time.time() < deadline:
-            if db.exists() and _count(db) >= 5:
+            if db.exists() and stored_evaluations(db) >= 5:
                 break
             time.sleep(0.05)
         pids = client.run(os.getpid)
@@ -249,16 +256,6 @@ def test_dask_worker_killed_mid_run(tmp_path):
     assert sum(n for _, n in store.sessions()) == 17  # none stored twice
     store.close()
     assert result["best"] == reference["best"]
-
-
-def _count(db) -> int:
-    import sqlite3
-
-    try:
-        with sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5) as con:
-            return con.execute("SELECT COUNT(*) FROM evaluations").fetchone()[0]
-    except sqlite3.OperationalError:
-        return 0
 
 
 @pytest.mark.slow

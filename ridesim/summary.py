@@ -78,6 +78,7 @@ def build_summary(result: SimResult, vehicle: Vehicle, road: Road, cfg: SimConfi
         "points": None, "axles": None, "objectives": None, "constraints": None, "iso2631": None,
         "lift_off": result.lift_off or None,
         "notes": list(result.notes),
+        "tyre_passes": result.tyre_passes,
     }
     if not result.ok:
         return out

@@ -42,5 +42,8 @@ def _work_in_a_temporary_folder(tmp_path_factory):
     run leaves in its working folder (MUJOCO_LOG.TXT on a warning) lands in the checkout."""
     old = os.getcwd()
     os.chdir(tmp_path_factory.mktemp("cwd"))
+    # the ring maps' disk cache: one per test session, shared with the subprocesses (a developer's
+    # own RIDESIM_CACHE_DIR is kept)
+    os.environ.setdefault("RIDESIM_CACHE_DIR", str(tmp_path_factory.mktemp("cache")))
     yield
     os.chdir(old)

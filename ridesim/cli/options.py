@@ -63,12 +63,14 @@ class RoadOptions:
 
 @dataclass(frozen=True)
 class SimOptions:
-    """--speed, --tyre-model, --tyre-structure, --enveloping, --timestep, --output-rate: how to run."""
+    """--speed, --tyre-model, --tyre-structure, --enveloping, --tyre-fore-aft, --timestep,
+    --output-rate: how to run."""
 
     speed: float = 30.0
-    tyre_model: str = "cam"
+    tyre_model: str = "ringmap1"
     tyre_structure: str | None = None
     enveloping: str | None = None
+    tyre_fore_aft: bool = False
     timestep: float = 0.001
     output_rate: float = 1000.0
 
@@ -84,7 +86,8 @@ class SimOptions:
         from ridesim.sim.config import SimConfig
 
         return SimConfig(speed_kmh=self.speed if speed is None else speed, tyre_model=self.tyre,
-                         timestep_s=self.timestep, output_rate_hz=self.output_rate).validate()
+                         tyre_fore_aft=self.tyre_fore_aft, timestep_s=self.timestep,
+                         output_rate_hz=self.output_rate).validate()
 
 
 @dataclass(frozen=True)
@@ -119,12 +122,15 @@ ROAD = Group(RoadOptions, {
 })
 SIM = Group(SimOptions, {
     "speed": (float, Option(30.0, "--speed", help="speed, km/h")),
-    "tyre_model": (str, Option("cam", "--tyre-model", help="point, envelope, cam (default), ring, rig or contact "
-                                                           "(each a structure with an enveloping); follower = cam")),
+    "tyre_model": (str, Option("ringmap1", "--tyre-model", help="ringmap1 (default), ringmap (the reference), point, "
+                                                                "envelope, cam, ring, rig or contact (each a structure "
+                                                                "with an enveloping); follower = ringmap1")),
     "tyre_structure": (str | None, Option(None, "--tyre-structure", help="tendon, ring or disc: changes the tyre "
                                                                          "model's structure")),
-    "enveloping": (str | None, Option(None, "--enveloping", help="point, envelope, cam, rig or contact: changes the "
-                                                                "tyre model's enveloping")),
+    "enveloping": (str | None, Option(None, "--enveloping", help="point, envelope, cam, rig, ringmap, ringmap1 or "
+                                                                "contact: changes the tyre model's enveloping")),
+    "tyre_fore_aft": (bool, Option(False, "--tyre-fore-aft/--no-tyre-fore-aft",
+                                   help="apply the obstacle's fore-aft force at the hub (off: vertical only, as the study)")),
     "timestep": (float, Option(0.001, "--timestep", help="integration step, s")),
     "output_rate": (float, Option(1000.0, "--output-rate", help="output sample rate, Hz (>= 1000 for Wk to 63 Hz)")),
 })

@@ -112,8 +112,21 @@ class LinearScreen:
         at0 = enveloped_inputs(vehicle, road, cfg.speed_mps, np.zeros(1), start, profile)
         offset = float(np.mean([at0[c][0][0] for c in CORNERS]))
 
+        if profile.iterated:  # the road the baseline's own run converged to (ridesim.tyre.ringmap)
+            from ridesim.tyre.ringmap import road_profiles
+
+            wc, (heights, slopes) = vehicle.wheel_centres(), road_profiles(vehicle, road, cfg)
+
+            def enveloped(times):
+                return {c: (np.interp(start + wc[c][0] + cfg.speed_mps * times, road.x_m, heights[c]),
+                            cfg.speed_mps * np.interp(start + wc[c][0] + cfg.speed_mps * times, road.x_m, slopes[c]))
+                        for c in CORNERS}
+        else:
+            def enveloped(times):
+                return enveloped_inputs(vehicle, road, cfg.speed_mps, times, start, profile)
+
         def inputs(times):
-            got = enveloped_inputs(vehicle, road, cfg.speed_mps, times, start, profile)
+            got = enveloped(times)
             return np.vstack([got[c][0] - offset for c in CORNERS] + [got[c][1] for c in CORNERS]).T
 
         self.u = inputs(self.t)  # (n, 8) heights and rates at the samples

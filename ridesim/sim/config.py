@@ -25,6 +25,10 @@ class SimConfig:
     # Wk filters included; ridesim.sim.steady), "static" (static equilibrium at speed), "auto"
     # (steady where the tyre model supports it, else static)
     start: str = "auto"
+    # the obstacle's fore-aft force at the hub: the tyre force along the normal of the effective
+    # road (cam, rig: its slope) or the ring's own Fx (ringmap). Off: the force is vertical, as
+    # in the study; docs/tyres.md measures what it changes (the rigid links carry it to the body)
+    tyre_fore_aft: bool = False
     lead_s: float | None = None  # simulated before recording starts (None: DEFAULT_LEAD_S of the start)
     pre_s: float = 1.0  # recorded before the front tyre meets the bump (at least 1.2 x MGlob)
     post_s: float = 2.0  # recorded after the rear tyre has left the bump
@@ -57,6 +61,11 @@ class SimConfig:
         if self.duration_s is not None and not (0.5 <= self.duration_s <= 3600):
             raise InputError(f"duration_s = {self.duration_s}: allowed range [0.5, 3600] s")
         model = tyre_model(self.tyre_model)  # InputError names the allowed models and pairs
+        if not isinstance(self.tyre_fore_aft, bool):
+            raise InputError(f"tyre_fore_aft = {self.tyre_fore_aft!r}: allowed true or false")
+        if self.tyre_fore_aft and not model.enveloping.road_following:
+            raise InputError(f"tyre_fore_aft: the {model.name!r} tyre model has MuJoCo's contact, whose force "
+                             "already has its fore-aft part (allowed only with a road-following model)")
         if self.start not in STARTS:
             raise InputError(f"start: {self.start!r} unknown (allowed {', '.join(STARTS)})")
         if self.start == "steady" and not model.steady_start:

@@ -29,6 +29,11 @@ class SimResult:
     # per corner: longest_s and total_s with no tyre load, max_gap_m above the road while in the air
     lift_off: dict[str, dict[str, float]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)  # what a user should know (the tyre model's range)
+    # an iterated tyre model (ringmap): per pass its force residual, the map's peak and f1
+    tyre_passes: list[dict] | None = None
+    # an iterated tyre model: the effective road it converged to, per corner at every step (road
+    # coordinates), what a linear model of the same run feels (ridesim.optimize.screen)
+    effective_road: dict[str, np.ndarray] | None = None
 
 
 def failure(reason: str, **kw) -> SimResult:

@@ -126,17 +126,18 @@ class RunSetup:
 
 
 def prepare_run(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
-                car: BuiltCar | None = None) -> RunSetup | SimResult:
+                car: BuiltCar | None = None, inputs: dict | None = None) -> RunSetup | SimResult:
     """Everything of ``simulate`` before the rollout: validate, plan, let the coupling build the
     car and the controls, and set the initial state. Returns a failed SimResult when the
-    coupling cannot prepare the run (InputError is raised for bad settings or roads)."""
+    coupling cannot prepare the run (InputError is raised for bad settings or roads). ``inputs``
+    replaces the effective road under each tyre (an iterated tyre model's pass)."""
     cfg = config.validate()
     placement = plan_run(vehicle, road, cfg)
     dt = cfg.timestep_s
     n = int(round(placement["t_end_s"] / dt)) + 1
     t = np.arange(n) * dt
     try:
-        prep = prepare(vehicle, road, cfg, t, placement, car)
+        prep = prepare(vehicle, road, cfg, t, placement, car, inputs)
         m, d = prep.car.model, prep.data
         start = None
         if cfg.resolved_start == "steady":
@@ -172,9 +173,19 @@ def simulate(vehicle: Vehicle, road: Road, config: SimConfig = SimConfig(),
     Raises:
         InputError: bad settings, or a road too short for the run.
     """
+    enveloping = tyre_model(config.tyre_model).enveloping
+    if enveloping.iterated:
+        from ridesim.tyre import ringmap
+
+        return ringmap.simulate(vehicle, road, config, car, passes=enveloping.passes)
     setup = prepare_run(vehicle, road, config, car)
     if isinstance(setup, SimResult):
         return setup
+    return run_setup(setup)
+
+
+def run_setup(setup: RunSetup) -> SimResult:
+    """Roll a prepared run out and post-process it."""
     m, d = setup.prep.car.model, setup.prep.data
     t_start = time.perf_counter()
     states, sensordata, stopped = _rollout_chunked(m, d, setup.state0, setup.prep.control,

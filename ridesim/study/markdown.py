@@ -42,12 +42,14 @@ def table3_table(record: dict) -> str:
             ours = f"{_n(r['ours_before'])} -> {_n(r['ours_after'])} {r['ours_unit']}"
             if r["kind"] == "load" and "ours_before_kn" in r:
                 ours += f" ({_n(r['ours_before_kn'])} -> {_n(r.get('ours_after_kn'))} kN)"
+        band = r.get("band_percent")
         rows.append([str(i), r["printed_label"], r["objective"],
                      f"{r['paper_before']:g} -> {r['paper_after']:g} ({r['paper_change_percent']:+.2f} %)",
                      f"{ours} ({_n(r['ours_change_percent'], '+.2f')} %)",
+                     "not computed (--quick)" if band is None else f"{band[0]:+.1f} / {band[1]:+.1f} %",
                      f"{_n(r['ratio_before'], '.2f')} / {_n(r['ratio_after'], '.2f')}"])
     return _table(["printed row", "printed label", "read as", "paper before -> after", "ridesim before -> after",
-                   "ratio ridesim/paper (before / after)"], rows)
+                   "tyre uncertainty", "ratio ridesim/paper (before / after)"], rows)
 
 
 def parameter_rows(record: dict) -> str:

@@ -39,7 +39,7 @@ from roads.spec import RoadSpec
 
 SPEEDS = (30.0, 40.0, 50.0, 60.0)
 FACTORS = (0.5, 1.0, 2.0)
-TYRE_MODELS = ("point", "envelope", "cam", "ring", "rig")  # road-following: the contact sphere is a reference only
+TYRE_MODELS = ("point", "envelope", "cam", "ring", "rig", "ringmap1", "ringmap")  # road-following: the contact sphere is a reference only
 RESULT_FILE = "paper_comparison.json"  # the optimiser's own study.json is its problem record
 SCALE = {False: (100, 50), True: (20, 5)}  # (population, generations): the paper's scale, and --quick
 
@@ -185,7 +185,13 @@ def run_study(vehicle: Vehicle, out: Path, options: StudyOptions = StudyOptions(
         spec = OptimisationSpec(vehicle, RoadSpec(), cfg)
         best = run_optimization(spec, Settings(pop=pop, gens=gens, seed=options.seed, workers=options.jobs,
                                                resume=(opt_dir / "study.json").exists()), opt_dir, progress=say)
-        record = _record(vehicle, out, options, results, best, pop, gens, command)
+        band = None
+        if not options.quick:  # the tyre's stated uncertainty on the bump (ridesim.tyre.uncertainty)
+            from ridesim.tyre.uncertainty import objective_band
+
+            say("tyre uncertainty: the ring map with the fitted ring's parameters moved (30 km/h)")
+            band = objective_band(vehicle, RoadSpec().build(), cfg)
+        record = _record(vehicle, out, options, results, best, pop, gens, command, band)
         _plots(out, results, options.units)
         write_json_atomic(out / RESULT_FILE, record)
         write_markdown(out, record)
@@ -193,7 +199,7 @@ def run_study(vehicle: Vehicle, out: Path, options: StudyOptions = StudyOptions(
     return record
 
 
-def _record(vehicle, out, options, results, best, pop, gens, command) -> dict:
+def _record(vehicle, out, options, results, best, pop, gens, command, band=None) -> dict:
     by_speed = {s["speed_kmh"]: s["objectives"] for _, s in results["speeds"]}
     base_summary = next(s for j, s in results["speeds"] if j.config.speed_kmh == 30.0)
     base = base_summary["objectives"]
@@ -231,7 +237,9 @@ def _record(vehicle, out, options, results, best, pop, gens, command) -> dict:
         "paper_optimum": {"factors": paper.paper_optimum_factors(), "objectives": paper_opt["objectives"],
                           "change_percent": {o: 100.0 * (paper_opt["objectives"][o] / base[o] - 1.0) for o in base}},
         "table3": compare.table3(best["baseline"]["objectives"], best_objectives,
-                                 {a: base_summary["axles"][a]["static_load_n"] for a in ("front", "rear")}),
+                                 {a: base_summary["axles"][a]["static_load_n"] for a in ("front", "rear")}, band),
+        "tyre_band": band and {"low": band["low"], "high": band["high"], "variants": list(band["variants"]),
+                               "reference": band["nominal"]},
         "table3_reading": paper.READING_NOTE,
         "table3_printed_order": [row[0] for row in paper.TABLE3_PRINTED],
         "parameters": compare.parameter_table(best, preset),

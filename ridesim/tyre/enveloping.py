@@ -43,6 +43,10 @@ class Enveloping:
     name: str
     description: str
     road_following: bool = True  # an effective road computed before the run (False: MuJoCo contact)
+    # the effective road is iterated over passes of the run (ridesim.tyre.ringmap); it needs the
+    # tendon structure, whose law alone carries the tyre's force
+    iterated: bool = False
+    passes: int | None = None  # an iterated road's correction passes (None: until converged)
 
     def profile(self, vehicle: Vehicle, axle: str, track: np.ndarray, road: Road) -> np.ndarray:
         """The effective road a tyre of ``axle`` feels along ``track`` (a line of ``road``)."""
@@ -96,6 +100,16 @@ class _Rig(Enveloping):
         return ("rig", y, vehicle.tyre.model_dump_json(), vehicle.static_corner_load_n(axle))
 
 
+class _RingMap(Enveloping):
+    # the cam's effective road of the roughness; the passes of ridesim.tyre.ringmap replace it on
+    # the obstacle by the ring's force along the hub's path
+    def profile(self, vehicle, axle, track, road):
+        return CAM.profile(vehicle, axle, track, road)
+
+    def cache_key(self, vehicle, axle, y):
+        return CAM.cache_key(vehicle, axle, y)
+
+
 class _Contact(Enveloping):
     def profile(self, vehicle, axle, track, road):
         raise ValueError("the contact enveloping has no effective road: MuJoCo's contact computes it in the run")
@@ -105,10 +119,14 @@ POINT = Enveloping("point", "the road height under the wheel centre (single-poin
 ENVELOPE = _Envelope("envelope", "disc overlap area at the static load, as an equivalent depth (Chrono ENVELOPE)")
 CAM = _Cam("cam", "tandem elliptical cam effective road (MF-Swift style enveloping)")
 RIG = _Rig("rig", "the virtual flexible-ring rig's effective road of the obstacle at the static load")
+RINGMAP = _RingMap("ringmap", "the fitted ring's own force along the hub's real path over the obstacle "
+                   "(iterated effective road until converged; the reference on obstacles)", iterated=True)
+RINGMAP1 = _RingMap("ringmap1", "the fitted ring's own force along the hub's path over the obstacle, from one "
+                    "correction pass of the iterated effective road", iterated=True, passes=1)
 CONTACT = _Contact("contact", "MuJoCo geometric contact of the tyre with the road surface", road_following=False)
-ENVELOPINGS = {e.name: e for e in (POINT, ENVELOPE, CAM, RIG, CONTACT)}
+ENVELOPINGS = {e.name: e for e in (POINT, ENVELOPE, CAM, RIG, RINGMAP, RINGMAP1, CONTACT)}
 # effective profiles of a track alone (the rig's needs the road's obstacle)
-PROFILES = tuple(n for n, e in ENVELOPINGS.items() if e.road_following and e is not RIG)
+PROFILES = tuple(n for n, e in ENVELOPINGS.items() if e.road_following and e not in (RIG, RINGMAP, RINGMAP1))
 
 
 def effective_profile(vehicle: Vehicle, axle: str, track: np.ndarray, dx_m: float, profile: str) -> np.ndarray:

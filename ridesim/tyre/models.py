@@ -21,9 +21,11 @@ NAMED = {
     "cam": ("tendon", "cam"),
     "ring": ("ring", "cam"),
     "rig": ("tendon", "rig"),
+    "ringmap": ("tendon", "ringmap"),
+    "ringmap1": ("tendon", "ringmap1"),
     "contact": ("disc", "contact"),
 }
-DEFAULT = "cam"
+DEFAULT = "ringmap1"  # the cheapest model within 10 % of ringmap on the bump and a cleat (docs/tyres.md)
 ALIASES = {"follower": DEFAULT}  # the first version's road-following tyre, kept as an alias
 NAMES = (*NAMED, *ALIASES)
 SEPARATOR = "/"
@@ -66,6 +68,10 @@ def pair_name(structure: str, enveloping: str) -> str:
         fitting = [n for n, x in ENVELOPINGS.items() if x.road_following == s.road_points]
         raise InputError(f"tyre_structure {structure!r} with enveloping {enveloping!r}: no such tyre "
                          f"(the {structure} structure takes enveloping {', '.join(fitting)})")
+    if e.iterated and structure != "tendon":
+        raise InputError(f"tyre_structure {structure!r} with enveloping {enveloping!r}: no such tyre "
+                         f"(the {enveloping} enveloping applies the ring's whole force through the tendon "
+                         "structure's law; use --tyre-structure tendon)")
     for name, pair in NAMED.items():
         if pair == (structure, enveloping):
             return name

@@ -19,7 +19,8 @@ def coupling(model: str | TyreModel):
     return road_following if model.enveloping.road_following else contact
 
 
-def prepare(vehicle, road, cfg, t, plan, car=None):
-    """The run of ``cfg.tyre_model`` prepared by its coupling (ridesim.tyre.couplings.base.Prepared)."""
+def prepare(vehicle, road, cfg, t, plan, car=None, inputs=None):
+    """The run of ``cfg.tyre_model`` prepared by its coupling (ridesim.tyre.couplings.base.Prepared);
+    ``inputs`` replaces a road-following model's effective road (an iterated model's pass)."""
     model = tyre_model(cfg.tyre_model)
-    return coupling(model).prepare(vehicle, road, cfg, t, plan, car, model)
+    return coupling(model).prepare(vehicle, road, cfg, t, plan, car, model, inputs=inputs)

@@ -43,6 +43,9 @@ class Prepared:
     # (4 heights - offset, 4 rates) of the effective road under each tyre -> the control row at time 0
     # (the steady start linearises the car's step in these inputs); None: static only
     road_control: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    # (times, {corner: (height, rate[, tilt])} in road coordinates) -> control rows: the run's
+    # controls on another effective road (an iterated tyre model's passes); None: not road-following
+    controls_for: Callable[[np.ndarray, dict], np.ndarray] | None = None
 
     def observe(self, sensordata: np.ndarray) -> TyreObservation:
         """Tyre loads and deflections from sensordata rows (steps x sensors)."""

@@ -61,7 +61,7 @@ def check(vehicle, road, cfg, model: TyreModel | None = None) -> None:
         raise InputError("tyre_model contact: a pothole is not convex; use a road-following tyre model")
 
 
-def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel) -> Prepared:
+def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel, inputs: dict | None = None) -> Prepared:
     """Car with the road plane and obstacle in its scene, state and controls."""
     if car is not None:
         raise InputError("car: the contact coupling builds its own car (its model holds the road); "

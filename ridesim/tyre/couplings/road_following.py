@@ -28,8 +28,11 @@ def check(vehicle, road, cfg, model: TyreModel) -> None:
     model.structure.check(vehicle)
 
 
-def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel) -> Prepared:
-    """Car (built, or the given one if it fits), initial state and every control of the run."""
+def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel, inputs: dict | None = None) -> Prepared:
+    """Car (built, or the given one if it fits), initial state and every control of the run.
+
+    ``inputs``: the effective road under each tyre at the run's times, ``{corner: (height, rate)}``
+    in road coordinates, instead of the enveloping's (an iterated tyre model passes each pass's)."""
     structure, profile = model.structure, model.enveloping
     if car is None:
         car = build_car(vehicle, timestep_s=cfg.timestep_s, tyres=structure.name)
@@ -38,7 +41,9 @@ def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel) -> Prepared:
                          f"run (build it with build_car(vehicle, timestep_s=..., tyres={structure.name!r}))")
     m = car.model
     v = cfg.speed_mps
-    inputs = enveloped_inputs(vehicle, road, v, t, plan["front_axle_start_m"], profile)
+    if inputs is None:
+        inputs = enveloped_inputs(vehicle, road, v, t, plan["front_axle_start_m"], profile)
+    fore_aft = cfg.tyre_fore_aft  # the tilt: the inputs' own, else the effective slope
     offset = float(np.mean([inputs[c][0][0] for c in CORNERS]))  # car starts level on the road
     wc = vehicle.wheel_centres()
     drive = m.actuator(DRIVE).id
@@ -56,13 +61,21 @@ def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel) -> Prepared:
         ctrl[:, drive] = v
         mocap = np.zeros((n, m.nmocap, 3))
         for corner in CORNERS:
-            z, dz = road[corner]
+            z, dz, *tilt = road[corner]
             for i, flat, gain in tyre_ctrl[corner]:
                 # the gain restores the road-velocity part of the damper force (mocap bodies have
                 # no velocity that MuJoCo could see)
                 ctrl[:, i] = flat if gain is None else flat + gain * dz
-            mocap[:, mocap_ids[corner]] = np.column_stack([wc[corner][0] + v * np.asarray(times),
-                                                           np.full(n, wc[corner][1]), z - ROAD_POINT_DEPTH_M])
+            x = wc[corner][0] + v * np.asarray(times)
+            if fore_aft and tilt:
+                # the tendon along the effective road's normal (tilt = tan of its angle): the law
+                # acts on the hub's distance from the effective plane, and its force has the
+                # plane's fore-aft share (Schmeitz's effective height and slope)
+                cos = 1.0 / np.sqrt(1.0 + tilt[0] ** 2)
+                mocap[:, mocap_ids[corner]] = np.column_stack([x + ROAD_POINT_DEPTH_M * tilt[0] * cos,
+                                                               np.full(n, wc[corner][1]), z - ROAD_POINT_DEPTH_M * cos])
+            else:
+                mocap[:, mocap_ids[corner]] = np.column_stack([x, np.full(n, wc[corner][1]), z - ROAD_POINT_DEPTH_M])
         return np.concatenate([ctrl, mocap.reshape(n, -1)], axis=1)
 
     def inputs_at(times):
@@ -82,7 +95,13 @@ def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel) -> Prepared:
                     row[i] += gain * rates[k]
         return row
 
-    control = controls(t, {c: (inputs[c][0] - offset, inputs[c][1]) for c in CORNERS})
+    def controls_for(times, road):
+        """Control rows at ``times`` for an effective road in road coordinates."""
+        if fore_aft:
+            road = {c: (z, dz, *(tilt or [dz / v])) for c, (z, dz, *tilt) in road.items()}
+        return controls(times, {c: (road[c][0] - offset, *road[c][1:]) for c in CORNERS})
+
+    control = controls_for(t, inputs)
     d = initial_data(car, v)
     d.ctrl[:] = control[0, : m.nu]
     d.mocap_pos[:] = control[0, m.nu :].reshape(m.nmocap, 3)
@@ -90,4 +109,4 @@ def prepare(vehicle, road, cfg, t, plan, car, model: TyreModel) -> Prepared:
     return Prepared(car=car, data=d, control=control,
                     control_spec=mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_MOCAP_POS,
                     road_z={c: inputs[c][0] for c in CORNERS}, structure=structure, offset=offset,
-                    inputs_at=inputs_at, road_control=road_control)
+                    inputs_at=inputs_at, road_control=road_control, controls_for=controls_for)

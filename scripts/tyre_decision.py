@@ -71,7 +71,7 @@ def main() -> None:
                 worst = max(ratios, key=lambda r: abs(r - 1.0))
                 print(f"| {model} | " + " | ".join(f"{r:.3f}" for r in ratios) + f" | {worst:.3f} | "
                       f"{m['us_per_step']:.1f} |", flush=True)
-            print(f"| ringmap | " + " | ".join("1" for _ in CRITERIA) + f" | 1 | {ref['us_per_step']:.1f} "
+            print("| ringmap | " + " | ".join("1" for _ in CRITERIA) + f" | 1 | {ref['us_per_step']:.1f} "
                   f"(x{len(ref['passes'])} passes) |")
     if args.json:
         with open(args.json, "w") as fh:

@@ -59,7 +59,10 @@ def test_lane_wide_bump_left_equals_right(smooth_bump_run):
 
 
 def test_axle_inputs_delayed_by_wheelbase_and_two_hits(smooth_bump_run, vehicle):
-    _, cfg, res = smooth_bump_run
+    # the cam's effective road is a function of the road alone (a ring map's also of the hub's path)
+    road, cfg, _ = smooth_bump_run
+    cfg = SimConfig(speed_kmh=30, tyre_model="cam")
+    res = simulate(vehicle, road, cfg, car=cached_car(vehicle.name))
     s, fs = res.signals, res.fs_hz
     t_front = s["time_s"][np.argmax(s["fl_road_z_m"])]
     t_rear = s["time_s"][np.argmax(s["rl_road_z_m"])]

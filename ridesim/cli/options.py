@@ -130,7 +130,8 @@ SIM = Group(SimOptions, {
     "enveloping": (str | None, Option(None, "--enveloping", help="point, envelope, cam, rig, ringmap, ringmap1 or "
                                                                 "contact: changes the tyre model's enveloping")),
     "tyre_fore_aft": (bool, Option(False, "--tyre-fore-aft/--no-tyre-fore-aft",
-                                   help="apply the obstacle's fore-aft force at the hub (off: vertical only, as the study)")),
+                                   help="apply the obstacle's fore-aft force at the hub (off: vertical only, as "
+                                        "the study)")),
     "timestep": (float, Option(0.001, "--timestep", help="integration step, s")),
     "output_rate": (float, Option(1000.0, "--output-rate", help="output sample rate, Hz (>= 1000 for Wk to 63 Hz)")),
 })

@@ -113,7 +113,7 @@ class LinearScreen:
         offset = float(np.mean([at0[c][0][0] for c in CORNERS]))
 
         if profile.iterated:  # the road the baseline's own run converged to (ridesim.tyre.ringmap)
-            from ridesim.tyre.ringmap import road_profiles
+            from ridesim.sim.iterated import road_profiles
 
             wc, (heights, slopes) = vehicle.wheel_centres(), road_profiles(vehicle, road, cfg)
 

@@ -113,7 +113,7 @@ def table3(baseline: dict, best: dict | None, static_load_n: dict[str, float] | 
 
     ``baseline``/``best``: objectives f1..f12 (SI); ``static_load_n``: static corner load per
     axle, for the RMS dynamic load in kN (f9/f10 x static load) shown beside the ratio;
-    ``band``: the tyre's uncertainty (ridesim.tyre.uncertainty.objective_band), shown per row as
+    ``band``: the tyre's uncertainty (ridesim.experiments.tyre_uncertainty.objective_band), shown per row as
     the lowest and highest change (%) it allows.
     """
     rows = []
@@ -128,7 +128,8 @@ def table3(baseline: dict, best: dict | None, static_load_n: dict[str, float] | 
                "ours_after": None if ours_after is None else ours_after * scale,
                "ours_change_percent": None if not (ours_before and ours_after) else
                100.0 * (ours_after / ours_before - 1.0),
-               "band_percent": None if band is None else [100.0 * (band["low"][o] - 1.0), 100.0 * (band["high"][o] - 1.0)]}
+               "band_percent": None if band is None else [100.0 * (band["low"][o] - 1.0),
+                                                          100.0 * (band["high"][o] - 1.0)]}
         if kind == "deflection":
             row["ours_unit"] = "m (shown as mm)"
             row["ratio_before"] = row["ratio_after"] = None

@@ -39,7 +39,8 @@ from roads.spec import RoadSpec
 
 SPEEDS = (30.0, 40.0, 50.0, 60.0)
 FACTORS = (0.5, 1.0, 2.0)
-TYRE_MODELS = ("point", "envelope", "cam", "ring", "rig", "ringmap1", "ringmap")  # road-following: the contact sphere is a reference only
+# road-following: the contact sphere is a reference only
+TYRE_MODELS = ("point", "envelope", "cam", "ring", "rig", "ringmap1", "ringmap")
 RESULT_FILE = "paper_comparison.json"  # the optimiser's own study.json is its problem record
 SCALE = {False: (100, 50), True: (20, 5)}  # (population, generations): the paper's scale, and --quick
 
@@ -186,8 +187,8 @@ def run_study(vehicle: Vehicle, out: Path, options: StudyOptions = StudyOptions(
         best = run_optimization(spec, Settings(pop=pop, gens=gens, seed=options.seed, workers=options.jobs,
                                                resume=(opt_dir / "study.json").exists()), opt_dir, progress=say)
         band = None
-        if not options.quick:  # the tyre's stated uncertainty on the bump (ridesim.tyre.uncertainty)
-            from ridesim.tyre.uncertainty import objective_band
+        if not options.quick:  # the tyre's stated uncertainty on the bump (ridesim.experiments.tyre_uncertainty)
+            from ridesim.experiments.tyre_uncertainty import objective_band
 
             say("tyre uncertainty: the ring map with the fitted ring's parameters moved (30 km/h)")
             band = objective_band(vehicle, RoadSpec().build(), cfg)

@@ -1,5 +1,5 @@
-"""The ``ringmap`` tyre model: the fitted ring's own quasi-static force, applied along the path the
-wheel really takes over the obstacle. It is ridesim's reference on obstacles.
+"""The ring maps (the ``ringmap`` and ``ringmap1`` envelopings): the fitted ring's own
+quasi-static force, applied along the path the wheel really takes over the obstacle.
 
 Why a map and not an effective road: on the study's 60 mm bump the ring's force is no function of
 one effective road height (F(x, h) != F_flat(w(x) - h): the constant-height and constant-load
@@ -7,28 +7,27 @@ effective roads differ by 2x, docs/tyres.md). So the force is tabulated once per
 obstacle as a map F(x, h) of the hub's road position x and height h (the ring solved at every
 node of a grid: :func:`force_map`), and the run applies F(x(t), h(t)) along the hub's own path.
 
-How it is applied in MuJoCo (exact and with no Python in the loop): as an iterated effective
-road. The tyre is the tendon structure with the tyre's vertical law; the road point under each
-wheel follows a height w(t) that makes the law give the map's force on the path of the previous
-pass,
+How it is applied in MuJoCo (exact, with no Python in the loop): as an iterated effective road
+(the passes: ridesim.sim.iterated). The tyre is the tendon structure with the tyre's vertical
+law; the road point under each wheel follows a height w(t) that makes the law give the map's
+force on the path of the pass before (:func:`update`),
 
     w_{k+1}(t) = w_k(t) + r (W(x_k(t), h_k(t)) - w_k(t)),   W(x, h) = h - R0 + delta_law(F(x, h)),
 
-relaxed by r = 0.5 (a full step overshoots: the path answers the force). Pass 0 is the
-constant-axle-height effective road W(x, h_static). The passes stop when the law's force along
-the pass's path is within 2 % of the map's peak of the map's force on that path, and f1 moved
-by at most 1 % from the pass before (``Convergence``); summary.json ``tyre_passes`` records them.
+with the full step r = 1 (it converges in 3-4 passes on the study's bump; halved if a pass grows
+the residual). Pass 0 is the constant-axle-height road W(x, h_static) (:func:`nominal_path`).
+The reference stops when the law's force along the pass's path is within FORCE_TOLERANCE of the
+map's peak on that path and f1 moved by at most F1_TOLERANCE from the pass before.
 
 Roughness around the obstacle is superposed as the ``rig`` enveloping does: the map is the ring
 on the obstacle alone, the cam's effective road of the roughness is added, and the map is read
-at the hub height above that roughness.
+at the hub height above that roughness (:func:`tracks`).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +81,7 @@ class ForceMap:
         return (x >= self.x_m[0]) & (x <= self.x_m[-1])
 
 
-# the fitted ring's parameters moved within what the fit allows (ridesim.tyre.uncertainty): the
+# the fitted ring's parameters moved within what the fit allows (ridesim.experiments.tyre_uncertainty): the
 # belt tension k_ir, pinned only by the contact-length law (the cam wants 4-8x it), x0.8 and
 # x1.25; the bending stiffness EI, 0 in the fit, to 1 N m^2, where the contact-length law still
 # holds with k_ir rescanned (flexible_ring_fit's grid). The radial law (0.16 %) and the
@@ -264,149 +263,7 @@ def update(fmap: ForceMap, law: Law, track: Track, road: tuple, x: np.ndarray, h
     return (new_w, np.gradient(new_w, track.dt_s), new_t), residual, peak
 
 
-def nominal_path(vehicle, corner: str, x: np.ndarray, track: Track) -> np.ndarray:
+def nominal_path(vehicle, corner: str, law: Law, track: Track) -> np.ndarray:
     """The hub height of pass 0: the static one, above the roughness (the constant-height road)."""
-    from ridesim.tyre.couplings.base import _deflection
-
-    axle = CORNER_AXLE[corner]
-    static = float(_deflection(vehicle.tyre, np.array([vehicle.static_corner_load_n(axle)]))[0])
+    static = float(law.deflection(vehicle.static_corner_load_n(CORNER_AXLE[corner])))
     return vehicle.tyre.unloaded_radius_m - static + track.roughness
-
-
-def simulate(vehicle, road, cfg, car=None, passes: int | None = None, variant: str = "nominal"):
-    """A run of an iterated ring-map tyre model (ridesim.sim.simulate.simulate's contract).
-
-    The car is rolled out once up to the first step on the map, which every pass shares (the
-    road before it is the cam's). From there, window passes (to the last step on the map) on the
-    iterated effective road give the hub paths; the run is then finished from the first step on
-    the map on the last road. ``passes``: correction passes (None: until converged, the
-    ``ringmap`` reference: the law's force within FORCE_TOLERANCE of the map's along the path,
-    and f1 within F1_TOLERANCE of the pass before). The result's ``tyre_passes`` lists each
-    window pass; a reference that does not converge in MAX_PASSES fails. ``variant``: the ring
-    of the map (RING_VARIANTS; ridesim.tyre.uncertainty).
-    """
-    import mujoco
-    from mujoco import rollout
-
-    from ridesim.sim.result import failure
-    from ridesim.sim.simulate import finish_run, prepare_run
-    from ridesim.summary import study_objectives
-
-    setup = prepare_run(vehicle, road, cfg, car)
-    obs = road.obstacle()
-    if not hasattr(setup, "prep") or obs is None:  # a failed setup, or no obstacle: the cam's road is the run
-        return _run(setup) if hasattr(setup, "prep") else setup
-    fmap, law = obstacle_map(vehicle, obs, variant), Law.of(vehicle.tyre)  # the map: once per tyre and obstacle
-    prep, v, t, dt = setup.prep, setup.cfg.speed_mps, setup.t, setup.cfg.timestep_s
-    s0 = setup.placement["front_axle_start_m"]
-    trk = tracks(vehicle, road, v, t, s0, fmap)
-    t0 = time.perf_counter()  # the run's wall time: the passes and their roads, as a plain run's rollout
-    fore_aft = setup.cfg.tyre_fore_aft
-    on = np.flatnonzero(np.any([trk[c].on_map for c in CORNERS], axis=0))
-    i0, i1 = int(on[0]), int(on[-1]) + 1
-    w = {}
-    for c in CORNERS:  # pass 0: the map at the static hub height, on the cam's road elsewhere
-        z = prep.road_z[c]
-        dz = np.gradient(z, dt)
-        base = (z, dz, dz / v if fore_aft else np.zeros_like(z))
-        w[c] = update(fmap, law, trk[c], base, trk[c].x_m, nominal_path(vehicle, c, trk[c].x_m, trk[c]), 1.0,
-                      fore_aft)[0]
-    m, d, spec = prep.car.model, prep.data, prep.control_spec
-    control = prep.controls_for(t, w)
-
-    def roll(state, rows, warm):
-        st, sd = rollout.rollout(m, d, state[None], control[None, rows], control_spec=spec, initial_warmstart=warm)
-        return st[0], sd[0], d.qacc_warmstart.copy()[None]
-
-    last = {}
-
-    def finish():
-        """The whole run on the current road: the shared head, then from i0."""
-        st, sd, _ = roll(head_state[-1], slice(i0, None), head_warm)
-        last["sd"] = sd[: i1 - i0]
-        states, sensordata = np.concatenate([head_state, st])[None], np.concatenate([head_sd, sd])[None]
-        warnings = [f"{mujoco.mjtWarning(i).name} x{x.number}" for i, x in enumerate(d.warning) if x.number]
-        prep.road_z = {c: w[c][0] for c in CORNERS}
-        result = finish_run(setup, states, sensordata, time.perf_counter() - t0, warnings)
-        result.effective_road = dict(prep.road_z)
-        return result
-
-    def measure(sd):
-        """The force residual and peak of the current road along a pass's path, and the paths."""
-        residual, peak, paths = 0.0, 0.0, {}
-        for c in CORNERS:
-            x, h = hub_path(m, sd, c, s0, prep.offset)
-            paths[c] = (np.r_[trk[c].x_m[:i0], x, trk[c].x_m[i1:]], np.r_[np.zeros(i0), h, np.zeros(t.size - i1)])
-            _, r, p = update(fmap, law, trk[c], w[c], *paths[c], 0.0, fore_aft)
-            residual, peak = max(residual, r), max(peak, p)
-        return Pass(residual, peak, None), paths
-
-    head_state, head_sd, head_warm = roll(setup.state0, slice(0, i0), None)
-    relaxation, done, previous = RELAXATION, [], None
-    for k in range(MAX_PASSES if passes is None else passes):
-        _, sd, _ = roll(head_state[-1], slice(i0, i1), head_warm)
-        if not np.isfinite(sd).all():
-            break  # diverged: the finished run reports it
-        step, paths = measure(sd)
-        done.append(step)
-        if passes is None and step.force_residual <= FORCE_TOLERANCE:
-            result = finish()
-            objectives, _ = study_objectives(result, vehicle, setup.cfg) if result.ok else (None, None)
-            step.f1 = objectives["f1"] if objectives else None
-            if not result.ok or step.f1 is None or (
-                    previous is not None and abs(step.f1 - previous) <= F1_TOLERANCE * abs(previous)):
-                result.tyre_passes = [vars(p) for p in done]
-                return result
-            previous = step.f1
-        if len(done) > 1 and step.force_residual > done[-2].force_residual:
-            relaxation = max(relaxation / 2, 0.125)  # the step overshot: the path answered too strongly
-        w = {c: update(fmap, law, trk[c], w[c], *paths[c], relaxation, fore_aft)[0] for c in CORNERS}
-        control[i0:i1] = prep.controls_for(t[i0:i1], {c: tuple(a[i0:i1] for a in w[c]) for c in CORNERS})
-    else:
-        if passes is None:
-            out = failure(f"the ringmap tyre did not converge in {MAX_PASSES} passes (force residual "
-                          f"{100 * done[-1].force_residual:.1f} % of the peak, tolerance "
-                          f"{100 * FORCE_TOLERANCE:.0f} %)", fs=setup.cfg.output_rate_hz,
-                          wall=time.perf_counter() - t0, placement=setup.placement, car=prep.car, steps=t.size)
-            out.tyre_passes = [vars(p) for p in done]
-            return out
-    result = finish()
-    if result.ok:  # what the last road gives along the run's own path
-        step, _ = measure(last["sd"])
-        objectives, _ = study_objectives(result, vehicle, setup.cfg)
-        step.f1 = objectives["f1"] if objectives else None
-        done.append(step)
-    result.tyre_passes = [vars(p) for p in done]
-    return result
-
-
-def _run(setup):
-    from ridesim.sim.simulate import run_setup
-
-    return run_setup(setup)
-
-
-def road_profiles(vehicle, road, cfg) -> tuple[dict, dict]:
-    """The effective road of a ring-map model's run of ``vehicle`` along the road, per corner:
-    ``({corner: heights on road.x_m}, {corner: slopes})``, the run's own where it ran, the cam's
-    elsewhere; what a linear model of that run feels (the screen's inputs). Raises RuntimeError
-    when the run fails."""
-    from ridesim.sim.plan import plan_run
-    from ridesim.sim.simulate import simulate as run
-    from ridesim.tyre.enveloping import CAM, enveloped_inputs
-
-    result = run(vehicle, road, cfg)
-    if not result.ok:
-        raise RuntimeError(f"the {cfg.tyre_model} run of the screen's baseline failed: {result.error}")
-    plan = plan_run(vehicle, road, cfg)
-    t = np.arange(next(iter(result.effective_road.values())).size) * cfg.timestep_s
-    wc = vehicle.wheel_centres()
-    heights, slopes = {}, {}
-    for c in CORNERS:
-        s = plan["front_axle_start_m"] + wc[c][0] + cfg.speed_mps * t
-        z = enveloped_inputs(vehicle, road, cfg.speed_mps, (road.x_m - s[0]) / cfg.speed_mps,
-                             s[0] - wc[c][0], CAM)[c][0]
-        ran = (road.x_m >= s[0]) & (road.x_m <= s[-1])
-        z[ran] = np.interp(road.x_m[ran], s, result.effective_road[c])
-        heights[c], slopes[c] = z, np.gradient(z, road.dx_m)
-    return heights, slopes

@@ -154,7 +154,7 @@ def cli(*args):
 
 
 @pytest.mark.parametrize("args, words", [
-    (["--tyre-model", "magic"], "allowed point, envelope, cam, ring, rig, contact, follower"),
+    (["--tyre-model", "magic"], "allowed point, envelope, cam, ring, rig, ringmap, ringmap1, contact, follower"),
     (["--set", "tyre.cam_exponent=0.5"], "tyre.cam_exponent"),
     (["--set", "tyre.tandem_base_ratio=3"], "tyre.tandem_base_ratio"),
     (["--set", "tyre.belt_frequency_hz=5"], "tyre.belt_frequency_hz"),
@@ -212,15 +212,18 @@ def test_tendon_spring_keeps_every_objective_within_0p1_percent_of_the_segment_l
     from ridesim.sim.simulate import simulate
     from ridesim.summary import build_summary
 
+    from dataclasses import replace
+
     ref = json.loads((Path(__file__).parent / "data" / "objectives_segment_tyre.json").read_text())
     spec = OptimisationSpec(ridesim.load_vehicle(preset))
     road = spec.road.build()
+    cfg = replace(spec.config, tyre_model="cam")  # the model the reference was computed with
     worst = 0.0
     for design in ref["designs"][preset]:
         v = spec.vehicle_for(design["x"])
-        res = simulate(v, road, spec.config)
+        res = simulate(v, road, cfg)
         assert res.ok, res.error
-        objectives = build_summary(res, v, road, spec.config)["objectives"]
+        objectives = build_summary(res, v, road, cfg)["objectives"]
         got = np.array([objectives[o] for o in ref["objectives"]])
         worst = max(worst, float(np.max(np.abs(got / np.array(design["f"]) - 1.0))))
     assert worst < 1e-3, f"largest relative change {100 * worst:.3f} %"
@@ -244,7 +247,7 @@ def test_tyre_pairs_by_name_and_by_parts(tmp_path):
     for args, allowed in ((["--tyre-structure", "disc", "--enveloping", "cam"], "takes enveloping contact"),
                           (["--tyre-structure", "tendon", "--enveloping", "contact"], "takes enveloping point"),
                           (["--tyre-model", "bogus"], "tendon, ring, disc"),
-                          (["--enveloping", "wobbly"], "point, envelope, cam, rig, contact")):
+                          (["--enveloping", "wobbly"], "point, envelope, cam, rig, ringmap, ringmap1, contact")):
         result = runner.invoke(app, ["run", *args, "--out", str(tmp_path / "x")])
         assert result.exit_code == 2 and allowed in result.output, (args, result.output)
         assert result.exception is None or isinstance(result.exception, SystemExit)

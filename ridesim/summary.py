@@ -77,6 +77,8 @@ def build_summary(result: SimResult, vehicle: Vehicle, road: Road, cfg: SimConfi
                 "placement": result.placement},
         "points": None, "axles": None, "objectives": None, "constraints": None, "iso2631": None,
         "lift_off": result.lift_off or None,
+        # per corner and stop: time on it and its peak force (cars with stop tables only)
+        **({"stops": result.stops} if result.stops else {}),
         "notes": list(result.notes),
     }
     if not result.ok:

@@ -142,11 +142,20 @@ class Geometry:
     qpos_eq: np.ndarray
 
 
+ELEMENTS = ("damper", "spring", "jounce_bumper", "rebound_stop", "recession", "top_mount")
+
+
 def _canonical(vehicle: Vehicle) -> Vehicle:
-    """The vehicle with fixed spring rates and damper values (its geometry stage's key)."""
+    """The vehicle with fixed spring rates and damper values and none of the force elements of
+    ridesim.params.elements (its geometry stage's key): tables and stops do not move the static
+    pose (a spring table's preload is solved on its curve from the same static force), and the
+    compliances are set to sit at 0 in it."""
     values = {"spring_rate_n_per_m": CANONICAL_SPRING_N_PER_M, "damper_n_s_per_m": CANONICAL_DAMPER_N_S_PER_M}
-    return vehicle.model_copy(update={"front": vehicle.front.model_copy(update=values),
-                                      "rear": vehicle.rear.model_copy(update=values)})
+
+    def axle(a):
+        return a.model_copy(update=values | {k: None for k in ELEMENTS if k in type(a).model_fields})
+
+    return vehicle.model_copy(update={"front": axle(vehicle.front), "rear": axle(vehicle.rear)})
 
 
 @functools.lru_cache(maxsize=16)
@@ -207,16 +216,17 @@ def build_car(
     xml_follow = render(vehicle, geo.preload, **follow, **kw)
     m_follow = compile_xml(xml_follow)
     d_eq = mujoco.MjData(m_follow)
-    d_eq.qpos[:] = geo.qpos_eq
+    d_eq.qpos[:] = geo.qpos_eq if m_follow.nq == geo.qpos_eq.size else _map_qpos(_geometry_model(vehicle, timestep_s),
+                                                                                    geo.qpos_eq, m_follow)
     d_eq.ctrl[:] = flat_road_ctrl(m_follow, vehicle)
     mujoco.mj_forward(m_follow, d_eq)
-    qpos_eq = geo.qpos_eq.copy()
+    qpos_eq = d_eq.qpos.copy()
     asked = dict(tyres=tyres, contact=contact, road_contact=road_contact)
     xml, model = xml_follow, m_follow
     if asked != follow:  # another structure or a road in the model: its own model, the same pose
         xml = render(vehicle, geo.preload, **asked, **kw)
         model = compile_xml(xml)
-        qpos_eq = _map_qpos(m_follow, geo.qpos_eq, model)
+        qpos_eq = _map_qpos(m_follow, qpos_eq, model)
     car = BuiltCar(vehicle, xml, model, timestep_s, tyres, kin, geo.preload, qpos_eq,
                    render_args=dict(start_x=start_x, contact=contact, road_contact=road_contact))
     car.static_loads_n = static_tyre_loads(m_follow, d_eq)
@@ -225,6 +235,17 @@ def build_car(
     car.info = vehicle_report(vehicle, car.kinematics, car.preload, m_follow, d_eq)
     car.build_time_s = time.perf_counter() - t0
     return car
+
+
+@functools.lru_cache(maxsize=4)
+def _geometry_model_cached(canonical_json: str, timestep_s: float) -> mujoco.MjModel:
+    vehicle = Vehicle.model_validate_json(canonical_json)
+    return compile_xml(render(vehicle, _geometry_stage(canonical_json, timestep_s).preload, timestep_s=timestep_s))
+
+
+def _geometry_model(vehicle: Vehicle, timestep_s: float) -> mujoco.MjModel:
+    """The geometry stage's model (no compliances): the joints its equilibrium pose is given in."""
+    return _geometry_model_cached(_canonical(vehicle).model_dump_json(), float(timestep_s))
 
 
 def _map_qpos(src: mujoco.MjModel, qpos: np.ndarray, dst: mujoco.MjModel) -> np.ndarray:

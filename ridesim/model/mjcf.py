@@ -38,6 +38,7 @@ class Preload:
 ROAD_GROUP = 2  # geom group of the visual road's fields (the car's visual geoms are group 1)
 TYRE_FORCE_MAX_N = 1.0e6  # the tyre actuators' force range: far above any tyre load, only a bound
 MODEL_MEMORY = "4M"  # MuJoCo's arena per MjData: the car's constraints need far less
+RECESSION_CARRIER_SHARE = 0.1  # share of the wheel's mass in the recession carrier (hub bearing)
 DRIVE_KV_PER_KG = 200.0  # speed servo gain per kg of car: time constant m / kv = 5 ms
 
 
@@ -135,6 +136,11 @@ def render(
         ctx = [suspension.corner_context(vehicle, axle, c, wc[c], cog, preload, _corner_contact(contact, c))
                for c in corners]
         for corner_ctx in ctx:
+            if corner_ctx.get("recession") is not None:  # the carrier's mass moves from the wheel
+                carrier = RECESSION_CARRIER_SHARE * corner_ctx["wheel_mass"]
+                corner_ctx["wheel_mass"] -= carrier
+                corner_ctx["carrier_mass"] = carrier
+                corner_ctx["carrier_inertia"] = [carrier * 0.1**2 / 6.0] * 3
             corner_ctx["belt"] = structure.belt(vehicle, axle)
             if corner_ctx["belt"] is not None:  # the belt's mass moves from the wheel: the unsprung mass is unchanged
                 corner_ctx["wheel_mass"] -= corner_ctx["belt"]["mass"]

@@ -135,6 +135,107 @@ def _apply_tyre_file(raw: dict[str, Any], folder: Path, source: str, tir: str | 
 # --- end of .tir tyre property files -----------------------------------------------------------
 
 
+# --- force-element tables from CSV files (ridesim.params.elements) -----------------------------
+ELEMENT_TABLES = {"damper": None, "spring": "points", "jounce_bumper": "points", "rebound_stop": "points"}
+TABLE_MAX_BYTES = 2**16  # a dyno sheet is a few hundred bytes
+
+
+def read_table_csv(path: Path, key: str) -> list[list[float]]:
+    """[x, force] rows of a two-column CSV (an optional header line, ``#`` comments); InputError
+    naming ``key`` for a file that cannot be read or a row that is not two numbers."""
+    from ridesim.io.files import read_regular
+
+    try:
+        text = read_regular(path, f"{key}.file", TABLE_MAX_BYTES).decode("utf-8")
+    except UnicodeDecodeError:
+        raise InputError(f"{key}.file {path}: not a text (UTF-8) CSV file") from None
+    rows, first = [], True
+    for number, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        cells = [c.strip() for c in line.replace(";", ",").split(",")]
+        header, first = first and not all(_numeric(c) for c in cells), False
+        if header:
+            continue
+        try:
+            values = [float(c) for c in cells]
+        except ValueError:
+            raise InputError(f"{key}.file {path}: line {number} {line!r} is not two numbers") from None
+        if len(values) != 2 or not all(math.isfinite(v) for v in values):
+            raise InputError(f"{key}.file {path}: line {number} {line!r}: expected two finite numbers "
+                             "(x, force)")
+        rows.append(values)
+    if not rows:
+        raise InputError(f"{key}.file {path}: no [x, force] rows")
+    return rows
+
+
+def _numeric(cell: str) -> bool:
+    try:
+        float(cell)
+        return True
+    except ValueError:
+        return False
+
+
+def damper_branches(rows: list[list[float]], key: str) -> dict[str, list[list[float]]]:
+    """A dyno sheet's signed rows (velocity + bump, - rebound; force signed alike) as the two
+    positive branches; a force whose sign is not its velocity's is refused."""
+    bump, rebound = [], []
+    for v, f in rows:
+        if v * f < 0 or (v == 0 and f != 0):
+            raise InputError(f"{key}: force of the wrong sign at velocity {v:g} m/s: {f:g} N (+ bump, - rebound, "
+                             "the force's sign is its velocity's)")
+        if v >= 0:
+            bump.append([v, f])
+        if v <= 0:
+            rebound.append([-v, -f])
+    return {"bump": bump, "rebound": sorted(rebound)}
+
+
+def _apply_element_files(raw: dict[str, Any], folder: Path, source: str) -> dict[str, Any]:
+    """Each axle's element tables given as ``file = "x.csv"`` (relative to the TOML's folder),
+    read into the table's arrays (the file's name is kept as a record)."""
+    out = raw
+    for axle in ("front", "rear"):
+        section = raw.get(axle)
+        if not isinstance(section, dict):
+            continue
+        for element, column in ELEMENT_TABLES.items():
+            table = section.get(element)
+            if not isinstance(table, dict) or "file" not in table:
+                continue
+            key = f"{axle}.{element}"
+            given = table["file"]
+            if not isinstance(given, str) or not given:
+                raise InputError(f"vehicle: {source}: {key}.file = {given!r} must be the path of a CSV file")
+            arrays = ("bump", "rebound") if column is None else (column,)
+            if any(a in table for a in arrays):
+                raise InputError(f"vehicle: {source}: {key}: give the table in the file or as "
+                                 f"{' and '.join(arrays)}, not both")
+            try:
+                rows = read_table_csv(folder / given, key)
+                values = damper_branches(rows, key) if column is None else {column: rows}
+            except InputError as exc:
+                raise InputError(f"vehicle: {source}: {exc}") from None
+            out = {**out, axle: {**out[axle], element: {**table, **values}}}
+    return out
+
+
+def _scale_tables(section: dict[str, Any], key: str, factor: float) -> None:
+    """A design variable's factor on the force axis of its element's table (damper, spring)."""
+    element = {"damper_n_s_per_m": "damper", "spring_rate_n_per_m": "spring"}.get(key)
+    table = section.get(element) if element else None
+    if not isinstance(table, dict):
+        return
+    for branch in ("bump", "rebound", "points"):
+        if isinstance(table.get(branch), list):
+            table[branch] = [[p[0], float(p[1]) * factor] if isinstance(p, list | tuple) and len(p) == 2 else p
+                             for p in table[branch]]
+# --- end of force-element tables ------------------------------------------------------------------
+
+
 def load_raw(vehicle: str, _depth: int = 0) -> dict[str, Any]:
     """Read a preset name or a TOML file path into a plain dict, resolving ``base =``.
 
@@ -152,6 +253,7 @@ def load_raw(vehicle: str, _depth: int = 0) -> dict[str, Any]:
     raw = _read_toml(path)
     base = raw.pop("base", None)
     raw = _apply_tyre_file(raw, path.parent, str(path))
+    raw = _apply_element_files(raw, path.parent, str(path))
     if base is None:
         return raw
     if not isinstance(base, str):
@@ -227,7 +329,8 @@ def parse_scale(items: list[str] | str | None, option: str = "--scale") -> dict[
 
 
 def apply_scale(raw: dict[str, Any], factors: dict[str, float]) -> dict[str, Any]:
-    """Multiply the parameters of the named design variables by their factors."""
+    """Multiply the parameters of the named design variables by their factors (a damper or
+    spring table's forces with its coefficient: the factor scales the force axis)."""
     out = copy.deepcopy(raw)
     for name, factor in factors.items():
         var = DESIGN_VARIABLES[name]
@@ -237,6 +340,7 @@ def apply_scale(raw: dict[str, Any], factors: dict[str, float]) -> dict[str, Any
             raise InputError(f"design variable {name}: this vehicle has no {var.section}.{var.key} "
                              f"(its {var.section} suspension is {kind})")
         section[var.key] = float(section[var.key]) * factor
+        _scale_tables(section, var.key, factor)
     return out
 
 

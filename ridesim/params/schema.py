@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ridesim.names import AXLE_CORNERS, corner_side
+from ridesim.params.elements import DamperCurve, Recession, SpringCurve, Stop, TopMount
 
 GRAVITY = 9.81
 
@@ -282,6 +283,27 @@ class _Axle(_Model):
     wheel_mass_share: float = Field(gt=0.0, lt=1.0)
     limit_travel_m: float = Field(ge=0.02, le=0.3)
     rebound_travel_m: float = Field(ge=0.02, le=0.3)
+    # force elements (ridesim.params.elements); None: today's linear spring and damper, the rigid
+    # travel limits as the only stops, rigid links
+    damper: DamperCurve | None = None
+    spring: SpringCurve | None = None
+    jounce_bumper: Stop | None = None
+    rebound_stop: Stop | None = None
+    recession: Recession | None = None
+
+    @model_validator(mode="after")
+    def _stops_within_travel(self):
+        for key, travel_key in (("jounce_bumper", "limit_travel_m"), ("rebound_stop", "rebound_travel_m")):
+            stop, travel = getattr(self, key), getattr(self, travel_key)
+            if stop is not None and stop.gap_m >= travel:
+                raise ValueError(f"{key}.gap_m = {stop.gap_m}: the free gap must be below {travel_key} = {travel} "
+                                 "(the stop engages within the travel)")
+        return self
+
+    @property
+    def table_damper(self) -> DamperCurve | None:
+        """The damper's force-velocity table, or None for a linear damper."""
+        return self.damper if self.damper is not None and self.damper.kind == "table" else None
 
     def _check_shares(self, *names: str):
         total = sum(getattr(self, n) for n in names)
@@ -298,6 +320,7 @@ class MacPhersonAxle(_Axle):
     arm_mass_share: float = Field(gt=0.0, lt=1.0)
     strut_rod_mass_kg: float = Field(gt=0.0, le=20.0)
     hardpoints: MacPhersonHardpoints
+    top_mount: TopMount | None = None  # None: the strut rod closed rigidly to the body
 
     @model_validator(mode="after")
     def _shares(self):

@@ -90,6 +90,7 @@ def run_plots(result, summary: dict, folder: Path, units: str = "m/s2") -> list[
     for a in ("front", "rear"):
         lim = summary["axles"][a]["limit_travel_m"] * 1000
         axes[2].axhline(lim, color="r", ls=":", lw=0.8)
+    _mark_stops(axes[2], result, summary)
     for ax in axes:
         mark_bump(ax, summary)
         ax.legend(loc="upper right", fontsize=8)
@@ -97,3 +98,24 @@ def run_plots(result, summary: dict, folder: Path, units: str = "m/s2") -> list[
     save(fig, folder / "wheels.png")
     written.append(folder / "wheels.png")
     return written
+
+
+def _mark_stops(ax, result, summary: dict) -> None:
+    """Where the jounce bumpers and rebound stops engage: their free gaps as dashed lines (one
+    per axle) and the time on a stop shaded (any corner)."""
+    vehicle = summary.get("vehicle") or {}
+    styles = {"jounce_bumper": (1.0, "tab:red"), "rebound_stop": (-1.0, "tab:purple")}
+    for axle in ("front", "rear"):
+        for which, (sign, color) in styles.items():
+            stop = (vehicle.get(axle) or {}).get(which)
+            if stop:
+                ax.axhline(sign * 1000 * stop["gap_m"], color=color, ls="--", lw=0.7,
+                           label=f"{axle} {which.replace('_', ' ')} engages")
+    t = result.signals["time_s"]
+    for which, (_, color) in styles.items():
+        on = None
+        for groups in result.stop_forces.values():
+            if which in groups:
+                on = groups[which] > 0 if on is None else on | (groups[which] > 0)
+        if on is not None and on.any():
+            ax.fill_between(t, 0, 1, where=on, transform=ax.get_xaxis_transform(), color=color, alpha=0.15, lw=0)

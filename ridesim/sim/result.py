@@ -29,6 +29,10 @@ class SimResult:
     # per corner: longest_s and total_s with no tyre load, max_gap_m above the road while in the air
     lift_off: dict[str, dict[str, float]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)  # what a user should know (the tyre model's range)
+    # per corner and stop (jounce_bumper, rebound_stop): its force at the wheel over the record (N),
+    # for cars with stop tables (ridesim.model.elements); empty otherwise
+    stop_forces: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    stops: dict[str, dict[str, dict]] = field(default_factory=dict)  # summary.json's "stops" (full rate)
 
 
 def failure(reason: str, **kw) -> SimResult:

@@ -25,6 +25,7 @@ from scipy import signal
 
 from ridesim import comfort
 from ridesim.errors import RunFailed
+from ridesim.model import elements
 from ridesim.model.build import BuiltCar
 from ridesim.names import (
     BODY_JOINTS,
@@ -253,6 +254,9 @@ def finish_run(setup: RunSetup, states: np.ndarray | None, sensordata: np.ndarra
     timing = None
     if placement["t_bump_first_s"] is not None:
         timing = comfort.BumpTiming(placement["t_bump_first_s"], placement["t_bump_last_s"])
+    full_rate = elements.stop_forces(m, sd)  # the stops' forces at every step: their time on from these
+    stop_forces = {c: {k: f[sel][:n_rec] for k, f in g.items()} for c, g in full_rate.items()}
+    stops = elements.stop_summary({c: {k: f[i0:] for k, f in g.items()} for c, g in full_rate.items()}, dt)
     pose_step = int(round(0.01 / dt))  # 100 Hz poses for replay
     # rollout state row i is the state after step i, i.e. at time (i + 1) dt
     rows = np.arange(max(i0 - 1, 0), n - 1, pose_step)
@@ -263,4 +267,4 @@ def finish_run(setup: RunSetup, states: np.ndarray | None, sensordata: np.ndarra
     return SimResult(ok=error is None, error=error, signals=sig, fs_hz=fs, timing=timing,
                      static_loads_n=dict(car.static_loads_n), wall_time_s=wall, build_time_s=car.build_time_s,
                      steps=n, placement=placement, poses=poses, car=car, lift_off=lift_off,
-                     notes=list(setup.notes))
+                     notes=list(setup.notes), stop_forces=stop_forces, stops=stops)

@@ -89,9 +89,21 @@ class Suspension:
         linear model (an equivalent spring between the two wheel centres)."""
         return {"antiroll_rate_n_per_m": 0.0}
 
-    def spring_free_length(self, preload, corner: str, design_length: float, rate: float) -> float:
-        """Unloaded spring length (or joint reference) that holds the static spring force."""
-        return preload.spring_length_eq.get(corner, design_length) + preload.spring_force_n[corner] / rate
+    def spring_free_length(self, preload, corner: str, design_length: float, rate: float, curve=None) -> float:
+        """Unloaded spring length (or joint reference) that holds the static spring force: on the
+        spring's curve where it has one (ridesim.params.elements.SpringCurve)."""
+        force = preload.spring_force_n[corner]
+        compression = force / rate if curve is None else curve.compression_m(force)
+        return preload.spring_length_eq.get(corner, design_length) + compression
+
+    def elements(self, params, corner: str, preload, free_length: float) -> dict:
+        """The corner's force elements in its template context (ridesim.model.elements): the
+        spring's and damper's passive rates, the clamped terms of its tables and stops, the
+        wheel recession."""
+        from ridesim.model.elements import corner_terms
+
+        rate, damping, terms = corner_terms(params, corner, self, preload.arm_angle_per_m.get(corner), free_length)
+        return {"spring_rate": rate, "damper": damping, "terms": terms, "recession": params.recession}
 
 
 # --- helpers for the corner contexts --------------------------------------------------------
@@ -140,8 +152,12 @@ def wheel_context(vehicle, mass: float) -> dict:
 
 def stop_range(gain: float | None, axle) -> list[float] | None:
     """Arm-hinge range for the jounce and rebound travel at the wheel (unlimited until the
-    hinge's angle per wheel travel is known)."""
+    hinge's angle per wheel travel is known); with a jounce bumper or a rebound stop the rigid
+    limit is only a last stop beyond its table (ridesim.model.elements.rigid_limits)."""
+    from ridesim.model.elements import rigid_limits
+
     if gain is None:
         return None
-    ends = [-axle.rebound_travel_m * gain, axle.limit_travel_m * gain]
+    jounce, rebound = rigid_limits(axle)
+    ends = [-rebound * gain, jounce * gain]
     return sorted(ends)

@@ -28,7 +28,7 @@ class DoubleWishbone(Suspension):
     template = "suspensions/double_wishbone.xml.j2"
     joints = ("lower_arm", "ball_joint", "upper_arm")
     loop_equalities = ("upper_ball_joint", "tie_rod")
-    parts = ("lower_arm", "upper_arm", "knuckle", "ball_joint", "upper_ball_joint", "spring", "damper",
+    parts = ("lower_arm", "upper_arm", "knuckle", "recession", "ball_joint", "upper_ball_joint", "spring", "damper",
              "spring_lower", "spring_upper", "damper_lower", "damper_upper", "tie_rod", "tie_rod_inner",
              "tie_rod_outer")
     spring = Element("tendon", "spring")
@@ -39,6 +39,7 @@ class DoubleWishbone(Suspension):
         ax, P, m_corner = corner_setup(vehicle, axle, corner, wc)
         knuckle_mass = ax.knuckle_mass_share * m_corner
         spring_len = float(np.linalg.norm(P["spring_upper"] - P["spring_lower"]))
+        free = self.spring_free_length(preload, corner, spring_len, ax.spring_rate_n_per_m, ax.spring)
         return {
             "names": self.names(corner),
             "lower": a_arm_context(P, "lca", cog, ax.lower_arm_mass_share * m_corner, 0.3),
@@ -56,9 +57,8 @@ class DoubleWishbone(Suspension):
             "spring_upper": P["spring_upper"] - cog,
             "damper_upper": P["damper_upper"] - cog,
             "tie_inner": P["tie_rod_inner"] - cog,
-            "spring_rate": ax.spring_rate_n_per_m,
-            "spring_free_length": self.spring_free_length(preload, corner, spring_len, ax.spring_rate_n_per_m),
-            "damper": ax.damper_n_s_per_m,
+            "spring_free_length": free,
+            **self.elements(ax, corner, preload, free),
             "contact": contact,
             **wheel_context(vehicle, ax.wheel_mass_share * m_corner),
         }

@@ -28,7 +28,7 @@ class MacPherson(Suspension):
     joints = ("lower_arm", "ball_joint", "strut")
     loop_equalities = ("top_mount", "tie_rod")
     parts = ("lower_arm", "knuckle", "ball_joint", "strut_rod", "strut", "strut_top", "tie_rod", "tie_rod_inner",
-             "tie_rod_outer", "top_mount")
+             "tie_rod_outer", "top_mount", "top_mount_body", "top_mount_slide", "recession")
     spring = Element("joint", "strut")
     damper = Element("joint", "strut")
 
@@ -38,6 +38,7 @@ class MacPherson(Suspension):
         strut = P["strut_top"] - P["strut_lower"]
         knuckle_com = (P["lca_outer"] + P["strut_lower"] + wc) / 3.0
         knuckle_mass = fa.knuckle_mass_share * m_corner
+        free = self.spring_free_length(preload, corner, 0.0, fa.spring_rate_n_per_m, fa.spring)
         return {
             "names": self.names(corner),
             "arm": a_arm_context(P, "lca", cog, fa.arm_mass_share * m_corner, 0.3),
@@ -51,9 +52,9 @@ class MacPherson(Suspension):
             "rod_pos": P["strut_top"] - P["lca_outer"],
             "rod_bottom": -0.5 * strut,
             "strut_axis": strut / np.linalg.norm(strut),
-            "spring_rate": fa.spring_rate_n_per_m,
-            "springref": self.spring_free_length(preload, corner, 0.0, fa.spring_rate_n_per_m),
-            "damper": fa.damper_n_s_per_m,
+            "springref": free,
+            "top_mount": self._top_mount(fa, preload, corner),
+            **self.elements(fa, corner, preload, free),
             "rod_mass": fa.strut_rod_mass_kg,
             "wheel_pos": wc - P["lca_outer"],
             "tie_outer": P["tie_rod_outer"] - P["lca_outer"],
@@ -62,6 +63,17 @@ class MacPherson(Suspension):
             "contact": contact,
             **wheel_context(vehicle, fa.wheel_mass_share * m_corner),
         }
+
+    @staticmethod
+    def _top_mount(fa, preload, corner) -> dict | None:
+        """The top mount's slide along the strut axis: its reference holds the static strut force
+        (the rod pushes the mount up the axis), so it sits at 0 in the static pose."""
+        mount = fa.top_mount
+        if mount is None:
+            return None
+        force = preload.spring_force_n[corner]
+        return {"stiffness": mount.stiffness_n_per_m, "damping": mount.damping_n_s_per_m, "mass": mount.mass_kg,
+                "springref": -force / mount.stiffness_n_per_m, "inertia": box_inertia(mount.mass_kg, 0.08)}
 
 
 SUSPENSION = MacPherson()

@@ -26,7 +26,7 @@ class TwistBeam(Suspension):
     kind = "twist_beam"
     template = "suspensions/twist_beam.xml.j2"
     joints = ("trailing_arm",)
-    parts = ("trailing_arm", "spring", "damper", "spring_lower", "spring_upper", "damper_lower", "damper_upper")
+    parts = ("trailing_arm", "recession", "spring", "damper", "spring_lower", "spring_upper", "damper_lower", "damper_upper")
     spring = Element("tendon", "spring")
     damper = Element("tendon", "damper")
 
@@ -35,6 +35,7 @@ class TwistBeam(Suspension):
         ra, P, m_corner = corner_setup(vehicle, axle, corner, wc)
         pivot = P["arm_pivot"]
         spring_len = float(np.linalg.norm(P["spring_upper"] - P["spring_lower"]))
+        free = self.spring_free_length(preload, corner, spring_len, ra.spring_rate_n_per_m, ra.spring)
         arm_mass = ra.arm_mass_share * m_corner
         wheel_rel = wc - pivot
         return {
@@ -51,9 +52,8 @@ class TwistBeam(Suspension):
             "spring_upper": P["spring_upper"] - cog,
             "damper_lower": P["damper_lower"] - pivot,
             "damper_upper": P["damper_upper"] - cog,
-            "spring_rate": ra.spring_rate_n_per_m,
-            "spring_free_length": self.spring_free_length(preload, corner, spring_len, ra.spring_rate_n_per_m),
-            "damper": ra.damper_n_s_per_m,
+            "spring_free_length": free,
+            **self.elements(ra, corner, preload, free),
             "contact": contact,
             **wheel_context(vehicle, ra.wheel_mass_share * m_corner),
         }

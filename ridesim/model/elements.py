@@ -1,0 +1,197 @@
+"""The suspension's force elements as native MuJoCo elements: each table is a sum of
+force-clamped affine actuators (``biastype="affine"``, ``forcerange``) on the element's joint
+or tendon, plus the element's own passive stiffness or damping.
+
+Why this mechanism: a piecewise-linear curve is exactly a sum of clamped linear terms, so the
+model reproduces the table at every point and between them, with no fit; the terms run inside
+``mujoco.rollout`` (no Python per step); a clamped term drops out of the implicit integrator's
+velocity derivative (measured: the ``implicitfast`` step of a clamped velocity term is exact),
+while an unclamped one is integrated implicitly like passive damping, so the stiff low-speed
+slope of a digressive damper stays stable at the run's step. MuJoCo's polynomial stiffness and
+damping cannot take a table (nor a bump/rebound asymmetry), and a dead-band tendon gives one
+kink, not a curve.
+
+Decompositions (x >= 0 along each branch, table points (x_i, F_i), segment slopes s_1..s_n):
+- damper branch F(v) = s_1 v + sum_{i<n} (s_{i+1} - s_i) max(0, v - v_i): the passive damping is
+  the bump branch's first slope, each knee a velocity ramp clamped to one sign (active only
+  above its knee, so nothing switches at rest: the steady start's linearisation is smooth
+  there), and one more term where rebound's first slope differs from bump's;
+- spring / stop F(x) = s_1 max(0, x) + sum_{i<n} (s_{i+1} - s_i) max(0, x - x_i): ramps, each a
+  length term clamped to one sign; a spring's first slope is its passive stiffness;
+- a stop's damping is added to its first ramp before the clamp (so it can only push; it starts
+  up to c v / s_1 before contact when the wheel closes in fast, the price of staying affine).
+Stops act on the arm hinge (where the rigid travel limits sit) through the gear 1 / (arm angle
+per wheel travel), so the actuator's length is the wheel's travel from the design pose and its
+force is the force at the wheel centre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ridesim.names import corner_part
+from ridesim.params.elements import DamperCurve, SpringCurve, Stop, slopes
+
+FORCE_BOUND_N = 1.0e9  # the open side of a one-sided clamp: far beyond any suspension force
+LAST_STOP_MARGIN_M = 0.03  # the rigid travel limit this far past a stop table's last point
+JOUNCE, REBOUND = "jounce_bumper", "rebound_stop"
+
+
+@dataclass(frozen=True)
+class Term:
+    """One force-clamped affine actuator: force = clamp(b0 + b1 L + b2 dL/dt, lo, hi), L the
+    actuator length (gear times the joint coordinate, or the tendon length)."""
+
+    name: str
+    target: str  # "joint" or "tendon"
+    element: str  # its MJCF name
+    bias: tuple[float, float, float]
+    range: tuple[float, float]
+    gear: float = 1.0
+    group: str = ""  # damper, spring, jounce_bumper or rebound_stop
+
+    def force_n(self, length, velocity) -> np.ndarray:
+        """The term's force at actuator length(s) and velocity(ies) (what MuJoCo computes)."""
+        b0, b1, b2 = self.bias
+        return np.clip(b0 + b1 * np.asarray(length, float) + b2 * np.asarray(velocity, float), *self.range)
+
+
+def _one_sided(value_sign: float) -> tuple[float, float]:
+    return (0.0, FORCE_BOUND_N) if value_sign > 0 else (-FORCE_BOUND_N, 0.0)
+
+
+def damper_terms(curve: DamperCurve, corner: str, target: str, element: str) -> tuple[float, list[Term]]:
+    """(passive damping along the element, N s/m; its clamped terms) of a table damper.
+
+    The element's length L rises in extension: bump is dL/dt < 0 and pushes (+), rebound pulls.
+    The passive damping is the bump branch's first slope; every knee is a velocity ramp
+    e max(0, |v| - v_i) that starts at its knee, so no term switches at rest unless the two
+    branches' first slopes differ (then one term gives rebound its own first slope)."""
+    sb, sr = slopes(curve.bump), slopes(curve.rebound)
+    vb = [p[0] for p in curve.bump[1:]]
+    vr = [p[0] for p in curve.rebound[1:]]
+    passive = float(sb[0])
+    terms = []
+
+    def add(bias, value_sign):
+        terms.append(Term(corner_part(corner, f"damper_{len(terms)}"), target, element,
+                          tuple(float(b) for b in bias), _one_sided(value_sign), group="damper"))
+
+    extra = float(sr[0] - sb[0])  # rebound's own first slope: force -extra max(0, dL/dt)
+    if extra != 0.0:
+        add((0.0, 0.0, -extra), -extra)
+    for i in range(len(sb) - 1):  # bump knees: force e max(0, -dL/dt - v_i)
+        e = float(sb[i + 1] - sb[i])
+        if e != 0.0:
+            add((-e * vb[i], 0.0, -e), e)
+    for j in range(len(sr) - 1):  # rebound knees: force -e max(0, dL/dt - u_j)
+        e = float(sr[j + 1] - sr[j])
+        if e != 0.0:
+            add((e * vr[j], 0.0, -e), -e)
+    return passive, terms
+
+
+def spring_terms(curve: SpringCurve, corner: str, target: str, element: str, free_length_m: float
+                 ) -> tuple[float, list[Term]]:
+    """(passive stiffness, N/m; the ramps) of a progressive spring of free length ``free_length_m``
+    (a joint spring: the joint coordinate at which the spring is free)."""
+    s = slopes(curve.points)
+    xs = [p[0] for p in curve.points[1:]]
+    terms = []
+    for i in range(len(s) - 1):
+        e = float(s[i + 1] - s[i])  # force e max(0, x - x_i), x = L_free - L, pushing (+ along L)
+        if e == 0.0:
+            continue
+        terms.append(Term(corner_part(corner, f"spring_{len(terms)}"), target, element,
+                          (e * (free_length_m - xs[i]), -e, 0.0), _one_sided(e), group="spring"))
+    return float(s[0]), terms
+
+
+def stop_terms(stop: Stop, which: str, corner: str, arm_joint: str, gain_rad_per_m: float) -> list[Term]:
+    """The ramps of a jounce bumper (``which`` = JOUNCE) or a rebound stop on the arm hinge.
+
+    Actuator length z = wheel travel (+ jounce), force at the wheel (+ up on the wheel... a
+    jounce bumper pushes the wheel down: force -F(z - gap))."""
+    gear = 1.0 / gain_rad_per_m
+    s = slopes(stop.points)
+    offsets = [stop.gap_m] + [stop.gap_m + p[0] for p in stop.points[1:-1]]
+    increments = [float(s[0])] + [float(s[i + 1] - s[i]) for i in range(len(s) - 1)]
+    sign = -1.0 if which == JOUNCE else 1.0  # direction of the stop's force along z
+    terms = []
+    for i, (z0, e) in enumerate(zip(offsets, increments)):
+        if e == 0.0:
+            continue
+        damping = stop.damping_n_s_per_m if i == 0 else 0.0
+        if which == JOUNCE:  # force -e max(0, z - z0) - c dz/dt
+            bias = (e * z0, -e, -damping)
+        else:  # force e max(0, -z - z0) - c dz/dt
+            bias = (-e * z0, -e, -damping)
+        terms.append(Term(corner_part(corner, f"{which}_{len(terms)}"), "joint", arm_joint, bias,
+                          _one_sided(sign * e), gear=gear, group=which))
+    return terms
+
+
+def rigid_limits(axle) -> tuple[float, float]:
+    """(jounce, rebound) wheel travel of the rigid joint limits: the axle's travel, or a stop
+    table's reach plus a margin where the axle has that stop (a last stop far beyond it)."""
+    jounce, rebound = axle.limit_travel_m, axle.rebound_travel_m
+    if axle.jounce_bumper is not None:
+        jounce = max(jounce, axle.jounce_bumper.reach_m) + LAST_STOP_MARGIN_M
+    if axle.rebound_stop is not None:
+        rebound = max(rebound, axle.rebound_stop.reach_m) + LAST_STOP_MARGIN_M
+    return jounce, rebound
+
+
+def stop_sensor(term: Term) -> str:
+    """Name of the actuator-force sensor of a stop term."""
+    return f"{term.name}_frc"
+
+
+def corner_terms(axle, corner: str, suspension, gain: float | None, spring_free_length: float
+                 ) -> tuple[float, float, list[Term]]:
+    """(passive spring rate, passive damping, the clamped terms) of one corner's elements."""
+    damper_el, spring_el = suspension.damper, suspension.spring
+    rate, damping, terms = axle.spring_rate_n_per_m, axle.damper_n_s_per_m, []
+    if axle.table_damper is not None:
+        damping, t = damper_terms(axle.table_damper, corner, damper_el.kind, damper_el.name(corner))
+        terms += t
+    if axle.spring is not None:
+        rate, t = spring_terms(axle.spring, corner, spring_el.kind, spring_el.name(corner), spring_free_length)
+        terms += t
+    if gain:
+        arm = corner_part(corner, suspension.arm)
+        for which in (JOUNCE, REBOUND):
+            stop = getattr(axle, which)
+            if stop is not None:
+                terms += stop_terms(stop, which, corner, arm, gain)
+    return rate, damping, terms
+
+
+def stop_forces(m, sensordata: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
+    """Per corner and stop (JOUNCE, REBOUND) the stop's force at the wheel centre (N, >= 0) over
+    the rows of ``sensordata`` (steps x nsensordata), from the stop terms' force sensors; corners
+    without a stop are left out."""
+    import mujoco
+
+    out: dict[str, dict[str, np.ndarray]] = {}
+    for i in range(m.nsensor):
+        if m.sensor_type[i] != mujoco.mjtSensor.mjSENS_ACTUATORFRC:
+            continue
+        name = m.sensor(i).name
+        corner, _, rest = name.partition("_")
+        which = JOUNCE if rest.startswith(JOUNCE) else REBOUND if rest.startswith(REBOUND) else None
+        if which is None:
+            continue
+        col = np.abs(sensordata[:, int(m.sensor_adr[i])])
+        group = out.setdefault(corner, {})
+        group[which] = group[which] + col if which in group else col.copy()
+    return out
+
+
+def stop_summary(forces: dict[str, dict[str, np.ndarray]], dt: float) -> dict[str, dict[str, dict]]:
+    """summary.json's ``stops``: per corner and stop the time on it (s: force above zero) and
+    the peak force (N)."""
+    return {c: {which: {"time_on_s": float(np.count_nonzero(f > 0.0) * dt), "peak_force_n": float(f.max(initial=0.0))}
+                for which, f in groups.items()} for c, groups in forces.items()}

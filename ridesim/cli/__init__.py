@@ -1,7 +1,5 @@
 """Command line: thin wrappers that parse option groups (ridesim.cli.options), call one library
-function and print what it did.
-
-Exit status: 0 success, 1 the run itself failed (summary says why), 2 bad input.
+function and print what it did. Exit status: 0 success, 1 the run itself failed (summary says why), 2 bad input.
 """
 
 from __future__ import annotations
@@ -14,6 +12,7 @@ from pathlib import Path
 import typer
 
 from ridesim.cli import support
+from ridesim.cli.dyno import dyno as dyno_command
 from ridesim.cli.options import ROAD, SIM, VEHICLE, RoadOptions, SimOptions, VehicleOptions, floats, names, options
 from ridesim.cli.support import command_argv, finish, guarded, progress_bar, progress_lines
 from ridesim.errors import InputError, RunFailed
@@ -26,6 +25,7 @@ ReportOpt = typer.Option(True, "--report/--no-report", help="write report.html a
 UnitsOpt = typer.Option("m/s2", "--units", help="accelerations in the plots: m/s2 or g (the study's)")
 JobsOpt = typer.Option(None, "--jobs", help="parallel processes (default: cores)")
 OptimiserSeedOpt = typer.Option(1, "--seed", help="the optimiser's random seed (always set)")
+app.command("dyno")(dyno_command)  # its body: ridesim.cli.dyno
 
 
 @app.callback()

@@ -135,6 +135,7 @@ RESULT_MARKERS = (
     ("study.json", "optimisation"),
     ("sweep.csv", "sweep"),
     ("comparison.json", "tyre rig"),
+    ("dyno.json", "dyno"),
     ("summary.json", "run"),
     ("signals.parquet", "run"),
     ("vehicle.json", "model"),

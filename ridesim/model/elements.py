@@ -12,10 +12,11 @@ damping cannot take a table (nor a bump/rebound asymmetry), and a dead-band tend
 kink, not a curve.
 
 Decompositions (x >= 0 along each branch, table points (x_i, F_i), segment slopes s_1..s_n):
-- damper branch F(v) = s_1 v + sum_{i<n} (s_{i+1} - s_i) max(0, v - v_i): the passive damping is
-  the bump branch's first slope, each knee a velocity ramp clamped to one sign (active only
-  above its knee, so nothing switches at rest: the steady start's linearisation is smooth
-  there), and one more term where rebound's first slope differs from bump's;
+- damper: the signed force F(v) (v the compression velocity) = c v + sum_k d_k clamp(v, -a_k, b_k)
+  + ramps: the slope's falls (a digressive damper's knees) are stacked as layers d_k, each
+  saturating at one bump knee b_k and one rebound knee a_k, so every term is active around rest
+  and none switches there (the steady start's linearisation is smooth at rest); a rising slope
+  is a ramp from its knee; every term is a damping (MuJoCo 4 zeroes a positive velocity bias);
 - spring / stop F(x) = s_1 max(0, x) + sum_{i<n} (s_{i+1} - s_i) max(0, x - x_i): ramps, each a
   length term clamped to one sign; a spring's first slope is its passive stiffness;
 - a stop's damping is added to its first ramp before the clamp (so it can only push; it starts
@@ -27,6 +28,7 @@ force is the force at the wheel centre.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,35 +64,61 @@ def _one_sided(value_sign: float) -> tuple[float, float]:
     return (0.0, FORCE_BOUND_N) if value_sign > 0 else (-FORCE_BOUND_N, 0.0)
 
 
+def _rectangles(knots: list[float], values: list[float]) -> tuple[float, list[tuple[float, float, float]]]:
+    """A step function (``values`` on the intervals between ``knots``, the outer ones unbounded)
+    as a floor plus rectangles: (floor, [(height, left, right)]) with slope = floor + the sum of
+    the heights of the rectangles over it (the layers of a histogram; identical spans merged)."""
+    floor = min(values)
+    levels = sorted(set(values))
+    edges = [-math.inf, *knots, math.inf]
+    spans: dict[tuple[float, float], float] = {}
+    for lo, hi in zip(levels, levels[1:]):
+        i = 0
+        while i < len(values):
+            if values[i] >= hi:
+                j = i
+                while j + 1 < len(values) and values[j + 1] >= hi:
+                    j += 1
+                key = (edges[i], edges[j + 1])
+                spans[key] = spans.get(key, 0.0) + (hi - lo)
+                i = j + 1
+            else:
+                i += 1
+    return floor, [(h, a, b) for (a, b), h in spans.items()]
+
+
 def damper_terms(curve: DamperCurve, corner: str, target: str, element: str) -> tuple[float, list[Term]]:
     """(passive damping along the element, N s/m; its clamped terms) of a table damper.
 
-    The element's length L rises in extension: bump is dL/dt < 0 and pushes (+), rebound pulls.
-    The passive damping is the bump branch's first slope; every knee is a velocity ramp
-    e max(0, |v| - v_i) that starts at its knee, so no term switches at rest unless the two
-    branches' first slopes differ (then one term gives rebound its own first slope)."""
+    The signed force F(v) (v = -dL/dt the compression velocity; the element's length L rises in
+    extension; F + resisting bump) has a slope that is a step function over v, bump knees at +v_i,
+    rebound knees at -u_j. It is written as a floor (the passive damping, the lowest slope) plus
+    rectangles, each a damping term d clamp(v, a, b) shifted to give no force at rest: a term
+    whose span holds v = 0 is active around rest, so none switches there unless the branches'
+    first slopes differ; every term damps (MuJoCo 4 zeroes a positive velocity bias)."""
     sb, sr = slopes(curve.bump), slopes(curve.rebound)
-    vb = [p[0] for p in curve.bump[1:]]
-    vr = [p[0] for p in curve.rebound[1:]]
-    passive = float(sb[0])
+    scale = max(float(np.max(np.abs(sb))), float(np.max(np.abs(sr))), 1.0)
+    knees_b = [p[0] for p in curve.bump[1:-1]]
+    knees_r = [p[0] for p in curve.rebound[1:-1]]
+    knots = [-u for u in knees_r[::-1]] + [0.0] + knees_b
+    values = [float(r) for r in sr[::-1]] + [float(b) for b in sb]
+    # merge equal neighbours (a collinear point, the two first slopes alike): fewer terms, no kink
+    merged_k, merged_v = [], [values[0]]
+    for k, val in zip(knots, values[1:]):
+        if abs(val - merged_v[-1]) <= 1e-9 * scale:
+            continue
+        merged_k.append(k)
+        merged_v.append(val)
+    floor, rects = _rectangles(merged_k, merged_v)
     terms = []
-
-    def add(bias, value_sign):
-        terms.append(Term(corner_part(corner, f"damper_{len(terms)}"), target, element,
-                          tuple(float(b) for b in bias), _one_sided(value_sign), group="damper"))
-
-    extra = float(sr[0] - sb[0])  # rebound's own first slope: force -extra max(0, dL/dt)
-    if extra != 0.0:
-        add((0.0, 0.0, -extra), -extra)
-    for i in range(len(sb) - 1):  # bump knees: force e max(0, -dL/dt - v_i)
-        e = float(sb[i + 1] - sb[i])
-        if e != 0.0:
-            add((-e * vb[i], 0.0, -e), e)
-    for j in range(len(sr) - 1):  # rebound knees: force -e max(0, dL/dt - u_j)
-        e = float(sr[j + 1] - sr[j])
-        if e != 0.0:
-            add((e * vr[j], 0.0, -e), -e)
-    return passive, terms
+    for d, a, b in rects:
+        c = min(max(0.0, a), b)  # the span's value at rest: the term gives no force at rest
+        lo = -FORCE_BOUND_N if a == -math.inf else d * (a - c)
+        hi = FORCE_BOUND_N if b == math.inf else d * (b - c)
+        # along L: force = clamp(d (v - c), lo, hi), v = -dL/dt
+        terms.append(Term(corner_part(corner, f"damper_{len(terms)}"), target, element, (-d * c, 0.0, -d),
+                          (float(lo), float(hi)), group="damper"))
+    return max(floor, 0.0), terms
 
 
 def spring_terms(curve: SpringCurve, corner: str, target: str, element: str, free_length_m: float

@@ -26,7 +26,8 @@ class TwistBeam(Suspension):
     kind = "twist_beam"
     template = "suspensions/twist_beam.xml.j2"
     joints = ("trailing_arm",)
-    parts = ("trailing_arm", "recession", "spring", "damper", "spring_lower", "spring_upper", "damper_lower", "damper_upper")
+    parts = ("trailing_arm", "recession", "spring", "damper", "spring_lower", "spring_upper", "damper_lower",
+             "damper_upper")
     spring = Element("tendon", "spring")
     damper = Element("tendon", "damper")
 

@@ -2,6 +2,6 @@
 
 from __future__ import annotations
 
-from ridesim.report.kinds import optimisation, run, study, sweep
+from ridesim.report.kinds import dyno, optimisation, run, study, sweep
 
-KINDS = (run.KIND, sweep.KIND, optimisation.KIND, study.KIND)
+KINDS = (run.KIND, sweep.KIND, optimisation.KIND, study.KIND, dyno.KIND)

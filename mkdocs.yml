@@ -86,6 +86,7 @@ nav:
       - report: commands/report.md
       - replay: commands/replay.md
       - tyre-rig: commands/tyre-rig.md
+      - dyno: commands/dyno.md
   - User guide:
       - Vehicle files: vehicles.md
       - Roads: roads.md

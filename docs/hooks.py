@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ast
 import re
+import typing
 from pathlib import Path
 
 import tomllib
@@ -103,7 +104,12 @@ def commands_table() -> str:
 # --- vehicle files ----------------------------------------------------------------------------
 
 
+TABLE_UNITS = {"bump": "m/s, N", "rebound": "m/s, N", "points": "m, N"}  # [x, force] tables (params.elements)
+
+
 def _unit(key: str, annotation) -> str:
+    if str(annotation).startswith("list["):
+        return TABLE_UNITS.get(key, "-")
     if "tuple" in str(annotation):
         return "m (x, y, z)"
     for suffix, unit in UNITS:
@@ -121,6 +127,8 @@ def _range(field) -> str:
         for attr, bracket in (("lt", ")"), ("le", "]")):
             if getattr(m, attr, None) is not None:
                 high = f"{getattr(m, attr):g}{bracket}"
+    if str(field.annotation).startswith("list["):
+        return "[x, force] points: x >= 0 rising, force >= 0 not falling, at least two"
     if "tuple" in str(field.annotation):
         return "each in [-5, 5]"
     if low is None and high is None:
@@ -169,7 +177,11 @@ def _model_table(model, section: str, notes: dict) -> list[str]:
     for key, field in model.model_fields.items():
         annotation = field.annotation
         if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            subtables.append((key, annotation))
+            subtables.append((key, annotation, False))
+            continue
+        inner = [a for a in typing.get_args(annotation) if isinstance(a, type) and issubclass(a, BaseModel)]
+        if inner:  # an optional table (a force element): its own table, absent by default
+            subtables.append((key, inner[0], True))
             continue
         value, note = values.get(key, ("", ""))
         allowed = _range(field)
@@ -183,8 +195,11 @@ def _model_table(model, section: str, notes: dict) -> list[str]:
     if head:
         out += [f"Preset note: *{_cell(head)}*", ""]
     out += rows + [""]
-    for key, sub in subtables:
-        out += _model_table(sub, f"{section}.{key}", notes)
+    for key, sub, optional in subtables:
+        table = _model_table(sub, f"{section}.{key}", notes)
+        if optional:
+            table[0] += f" (optional, {sub.__name__}: absent, the element is not there; values of `baseline_curves`)"
+        out += table
     return out
 
 
@@ -192,7 +207,8 @@ def vehicle_tables() -> str:
     """Every section of a vehicle file, from the schema, with the presets' values and notes."""
     from ridesim.params import schema
 
-    baseline = preset_notes(PRESETS / "baseline.toml")
+    # the force elements' optional tables take their values and notes from baseline_curves
+    baseline = preset_notes(PRESETS / "baseline_curves.toml") | preset_notes(PRESETS / "baseline.toml")
     sections = [("body", schema.Body, baseline), ("unsprung", schema.Unsprung, baseline),
                 ("tyre", schema.Tyre, baseline)]
     for axle, name in (("front", "FRONT_SUSPENSIONS"), ("rear", "REAR_SUSPENSIONS")):
@@ -202,7 +218,7 @@ def vehicle_tables() -> str:
             kind = cls.model_fields["suspension"].default
             preset = next((p for p in sorted(PRESETS.glob("*.toml"))
                            if preset_notes(p).get(axle, {}).get("suspension", ("",))[0].strip('"') == kind), None)
-            notes = preset_notes(preset) if preset else baseline
+            notes = (preset_notes(PRESETS / "baseline_curves.toml") | preset_notes(preset)) if preset else baseline
             if preset is None or preset.stem == "baseline":
                 notes, preset = baseline, PRESETS / "baseline.toml"
             sections.append((axle, cls, notes, preset.stem))

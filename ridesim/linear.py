@@ -70,6 +70,8 @@ class LinearCar:
         body corner m_tot - 2 m_w + m_k and a coupling m_w - m_k, where m_w = sum m_i dz_i/dz
         (exact, and the total mass is conserved).
         """
+        from ridesim.model.elements import spring_tangent_n_per_m
+
         v = car.vehicle
         kin = [car.kinematics[c] for c in CORNERS]
         a, b = v.body.cog_to_front_axle_m, v.body.cog_to_rear_axle_m
@@ -82,8 +84,10 @@ class LinearCar:
         xs = np.array([a, a, -b, -b])
         ys = np.array([v.front.track_m / 2, -v.front.track_m / 2, v.rear.track_m / 2, -v.rear.track_m / 2])
         axle_of = {c: a for a, cs in AXLE_CORNERS.items() for c in cs}
-        k_spring = np.array([v.axle(axle_of[c]).spring_rate_n_per_m * k.spring_ratio**2
-                             for c, k in zip(CORNERS, kin)])
+        # the spring's tangent at the static pose (a progressive spring's slope there; a top mount
+        # in series): ridesim.model.elements, as the build's wheel rate
+        k_spring = np.array([spring_tangent_n_per_m(v.axle(axle_of[c]), car.preload.spring_force_n[c])
+                             * k.spring_ratio**2 for c, k in zip(CORNERS, kin)])
         arb = {a: car.info["axles"][a]["antiroll_rate_n_per_m"] for a in AXLE_CORNERS}
         points = {p: (getattr(v.points, p)[0] + a, getattr(v.points, p)[1]) for p in POINTS}
         return cls(

@@ -202,7 +202,7 @@ def test_corrupt_csv_is_exit_2(sweep_dir, tmp_path):
 
 
 def test_registry_detects_each_kind(run_dir, sweep_dir, opt_dir):
-    assert [k.name for k in registered_kinds()] == ["study", "optimisation", "sweep", "run"]
+    assert [k.name for k in registered_kinds()] == ["study", "optimisation", "sweep", "dyno", "run"]
     assert detect(run_dir).name == "run" and detect(sweep_dir).name == "sweep"
     assert detect(opt_dir).name == "optimisation"
     assert detect(sweep_dir / "v030.0kmh").name == "run"

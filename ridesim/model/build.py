@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 
 from ridesim.errors import InputError, RunFailed
+from ridesim.model.elements import damper_tangent_n_s_per_m, spring_tangent_n_per_m
 from ridesim.model.kinematics import CornerKinematics, arm_dof, corner_kinematics
 from ridesim.model.mjcf import Preload, render
 from ridesim.model.report import static_tyre_loads, vehicle_report
@@ -207,10 +208,12 @@ def build_car(
     for c in CORNERS:
         axle = vehicle.axle(CORNER_AXLE[c])
         base = geo.kinematics[c]
-        k_r2 = axle.spring_rate_n_per_m * base.spring_ratio**2
+        # the force elements' tangents at the static pose (ridesim.model.elements): the linear values
+        # of a car without tables
+        k_r2 = spring_tangent_n_per_m(axle, geo.preload.spring_force_n[c]) * base.spring_ratio**2
         geometric = base.wheel_rate_n_per_m - CANONICAL_SPRING_N_PER_M * base.spring_ratio**2
         kin[c] = replace(base, wheel_rate_n_per_m=k_r2 + geometric,
-                         wheel_damping_n_s_per_m=axle.damper_n_s_per_m * base.damper_ratio**2)
+                         wheel_damping_n_s_per_m=damper_tangent_n_s_per_m(axle) * base.damper_ratio**2)
     kw = dict(timestep_s=timestep_s, start_x=start_x)
     follow = dict(tyres=TENDON.name, contact=None, road_contact=None)  # the car that gives the static loads
     xml_follow = render(vehicle, geo.preload, **follow, **kw)

@@ -223,3 +223,30 @@ def stop_summary(forces: dict[str, dict[str, np.ndarray]], dt: float) -> dict[st
     the peak force (N)."""
     return {c: {which: {"time_on_s": float(np.count_nonzero(f > 0.0) * dt), "peak_force_n": float(f.max(initial=0.0))}
                 for which, f in groups.items()} for c, groups in forces.items()}
+
+
+def spring_tangent_n_per_m(axle, static_force_n: float) -> float:
+    """The spring's rate along its axis at the static pose (what a linear model takes): a table's
+    slope at the static compression (the segment above it at a point), the linear rate otherwise;
+    a top mount, in series with the strut, softens it to k k_m / (k + k_m)."""
+    k = axle.spring_rate_n_per_m
+    if axle.spring is not None:
+        x = axle.spring.compression_m(static_force_n)
+        pts = np.asarray(axle.spring.points, dtype=float)
+        s = slopes(pts)
+        k = float(s[min(int(np.searchsorted(pts[1:, 0], x, side="right")), len(s) - 1)])
+    mount = getattr(axle, "top_mount", None)
+    if mount is not None:
+        k = k * mount.stiffness_n_per_m / (k + mount.stiffness_n_per_m)
+    return k
+
+
+def damper_tangent_n_s_per_m(axle) -> float:
+    """The damper's coefficient at rest (what a linear model takes): a table's first slopes of
+    bump and rebound averaged (a symmetric linear damper doing the same work over a small
+    symmetric stroke), the linear coefficient otherwise. Valid while the damper stays below its
+    first knee; above it a digressive damper gives less force than this coefficient."""
+    table = axle.table_damper
+    if table is None:
+        return axle.damper_n_s_per_m
+    return 0.5 * float(slopes(table.bump)[0] + slopes(table.rebound)[0])

@@ -71,3 +71,25 @@ def test_dyno_command_writes_its_tables_plots_report_and_manifest(tmp_path):
     (run / "summary.json").write_text("{}")
     done = subprocess.run([sys.executable, "-m", "ridesim", "dyno", "--out", str(run)], capture_output=True, text=True)
     assert done.returncode == 2 and "run result" in done.stderr
+
+
+def test_double_wishbone_tendon_elements_meet_their_tables_and_run():
+    """The double wishbone's damper and spring are tendons: tables on them, stops on its lower arm."""
+    from ridesim.params import load_raw, validate
+    from ridesim.sim.config import SimConfig
+    from ridesim.sim.simulate import simulate
+    from roads.spec import RoadSpec
+
+    raw, curves = load_raw("baseline_dw"), load_raw("baseline_curves")
+    for key in ("damper", "jounce_bumper", "rebound_stop", "recession"):
+        raw["front"][key] = curves["front"][key]
+    raw["front"]["spring"] = {"points": [[0.05, 1000.0], [0.15, 3500.0], [0.3, 9000.0]]}
+    v = validate(raw)
+    result = dyno.run_dyno(v)
+    assert result["all_within_tolerance"] and result["axles"]["front"]["spring"]["kind"] == "table"
+    assert result["axles"]["front"]["damper"]["terms"] > 0
+    r = simulate(v, RoadSpec().build(), SimConfig(speed_kmh=30.0))
+    assert r.ok, r.error
+    raw["front"]["top_mount"] = curves["front"]["top_mount"]  # a MacPherson part: refused on a double wishbone
+    with pytest.raises(Exception, match="top_mount"):
+        validate(raw)

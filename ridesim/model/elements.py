@@ -140,8 +140,8 @@ def spring_terms(curve: SpringCurve, corner: str, target: str, element: str, fre
 def stop_terms(stop: Stop, which: str, corner: str, arm_joint: str, gain_rad_per_m: float) -> list[Term]:
     """The ramps of a jounce bumper (``which`` = JOUNCE) or a rebound stop on the arm hinge.
 
-    Actuator length z = wheel travel (+ jounce), force at the wheel (+ up on the wheel... a
-    jounce bumper pushes the wheel down: force -F(z - gap))."""
+    The actuator's length z is the wheel travel (+ jounce) and its force acts on the wheel
+    (+ up): a bumper's is -F(z - gap) in jounce, a rebound stop's +F(-z - gap) in rebound."""
     gear = 1.0 / gain_rad_per_m
     s = slopes(stop.points)
     offsets = [stop.gap_m] + [stop.gap_m + p[0] for p in stop.points[1:-1]]

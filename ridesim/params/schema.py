@@ -16,7 +16,7 @@ import math
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_serializer, model_validator
 
 from ridesim.names import AXLE_CORNERS, corner_side
 from ridesim.params.elements import DamperCurve, Recession, SpringCurve, Stop, TopMount
@@ -276,6 +276,9 @@ class DoubleWishboneHardpoints(_Model):
         return self
 
 
+ELEMENT_KEYS = ("damper", "spring", "jounce_bumper", "rebound_stop", "recession", "top_mount")
+
+
 class _Axle(_Model):
     track_m: float = Field(ge=0.8, le=2.5)
     spring_rate_n_per_m: float = Field(ge=1.0e3, le=1.0e6)
@@ -299,6 +302,17 @@ class _Axle(_Model):
                 raise ValueError(f"{key}.gap_m = {stop.gap_m}: the free gap must be below {travel_key} = {travel} "
                                  "(the stop engages within the travel)")
         return self
+
+    @model_serializer(mode="wrap")
+    def _absent_elements_left_out(self, handler):
+        """An absent element is left out of the dump, so a car without tables dumps (and hashes:
+        summary.config_key) as before they existed."""
+        data = handler(self)
+        if isinstance(data, dict):
+            for key in ELEMENT_KEYS:
+                if key in data and data[key] is None:
+                    del data[key]
+        return data
 
     @property
     def table_damper(self) -> DamperCurve | None:

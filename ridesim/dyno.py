@@ -134,13 +134,12 @@ def _damper(car, axle: str, corner: str) -> tuple[dict, dict]:
         peaks["rebound"][v] = float(-damper_force[half])
         loops.append({"peak_velocity_m_s": v, "time_s": phase / omega, "displacement_m": s, "velocity_m_s": sdot,
                       "force_n": damper_force})
-    curve = params.damper if params.damper is not None else None
-    c = params.damper_n_s_per_m
     branches = {}
     for branch in ("bump", "rebound"):
         points = [p[0] for p in getattr(table, branch) if p[0] > 0] if table else list(DYNO_VELOCITIES_M_S)
-        sign = 1.0 if branch == "bump" else -1.0
-        reference = [abs(float((curve or _Linear()).force_n(sign * v, c))) for v in points]
+        # the input: the table, or the linear coefficient at the dyno's points
+        reference = [float(table.force_n(v if branch == "bump" else -v, 0.0)) * (1 if branch == "bump" else -1)
+                     if table else params.damper_n_s_per_m * v for v in points]
         branches[branch] = _compare(points, reference, [peaks[branch][v] for v in points])
     result = {"kind": "table" if table else "linear", "stroke_m": STROKE_M, "velocities_m_s": velocities,
               "bump": branches["bump"], "rebound": branches["rebound"],
@@ -148,14 +147,6 @@ def _damper(car, axle: str, corner: str) -> tuple[dict, dict]:
               "passive_damping_n_s_per_m": passive["damping"], "terms": len(acts),
               "within_tolerance": all(b["within_tolerance"] for b in branches.values())}
     return result, {"loops": loops}
-
-
-class _Linear:
-    """A linear damper's curve (the axle's coefficient) in the table's interface."""
-
-    @staticmethod
-    def force_n(v, c):
-        return c * np.asarray(v, float)
 
 
 def _spring(car, axle: str, corner: str) -> tuple[dict, dict]:

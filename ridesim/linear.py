@@ -444,7 +444,40 @@ def report(car, iso_class: str, speed_kmh: float) -> tuple[LinearCar, dict]:
                        "wheel_damping_n_s_per_m": p.cs.tolist(), "antiroll_rate_n_per_m": list(p.k_arb),
                        "link_mass_on_body_kg": p.m_extra.tolist(), "mass_coupling_kg": p.m_couple.tolist()},
     }
+    validity = elements_validity(car.vehicle)
+    if validity:
+        result["validity"] = validity
     return p, result
+
+
+def elements_validity(vehicle) -> dict:
+    """Where the linear model (each element's tangent at rest, ridesim.model.elements) stops being
+    the car: per axle with force-element tables, the damper velocity of its first knee (along the
+    damper) and the wheel travels where the stops engage. Empty for a car without tables."""
+    out = {}
+    for axle in AXLE_CORNERS:
+        a = vehicle.axle(axle)
+        entry = {}
+        if a.table_damper is not None:
+            knees = []
+            for branch in (a.table_damper.bump, a.table_damper.rebound):
+                pts = np.asarray(branch, dtype=float)
+                s = np.diff(pts[:, 1]) / np.diff(pts[:, 0])
+                knees += [float(pts[i + 1, 0]) for i in range(len(s) - 1)
+                          if abs(s[i + 1] - s[i]) > 1e-9 * max(abs(s).max(), 1.0)]
+            if knees:
+                entry["damper_first_knee_m_s"] = min(knees)
+        if a.jounce_bumper is not None:
+            entry["jounce_bumper_gap_m"] = a.jounce_bumper.gap_m
+        if a.rebound_stop is not None:
+            entry["rebound_stop_gap_m"] = a.rebound_stop.gap_m
+        if a.spring is not None:
+            entry["spring_table"] = "tangent at the static compression"
+        if entry:
+            out[axle] = entry | {"note": "the linear model uses each element's tangent at rest: it is this car "
+                                         "while the dampers stay below their first knee and the wheels "
+                                         "inside the stops' free gaps"}
+    return out
 
 
 def write_linear_file(out, result: dict):

@@ -152,6 +152,23 @@ def test_cleat_engages_the_jounce_bumper_without_a_spike_above_its_curve():
         assert r.stops[c]["jounce_bumper"]["peak_force_n"] > 1000.0
         assert np.all(force <= bumper.force_n(travel + 0.002) + 1e-6)
         assert travel.max() < bumper.reach_m + 0.03  # short of the rigid last stop
+    from ridesim.summary import build_summary
+
+    summary = build_summary(r, v, road, SimConfig(speed_kmh=40.0))
+    assert set(summary["stops"]) == set(CORNERS)
+    assert set(summary["stops"]["fl"]) == {"jounce_bumper", "rebound_stop"}
+    assert summary["stops"]["fl"]["jounce_bumper"] == r.stops["fl"]["jounce_bumper"]
+    assert "stops" not in build_summary(simulate(load_vehicle("baseline"), road, SimConfig(speed_kmh=40.0)),
+                                        load_vehicle("baseline"), road, SimConfig(speed_kmh=40.0))
+
+
+def test_linear_report_says_where_the_tangents_stop_being_the_car():
+    from ridesim.linear import elements_validity
+
+    assert elements_validity(load_vehicle("baseline")) == {}
+    validity = elements_validity(load_vehicle("baseline_curves"))
+    assert validity["front"]["damper_first_knee_m_s"] == 0.05  # the bump branch's first knee
+    assert validity["rear"]["jounce_bumper_gap_m"] == 0.05 and validity["front"]["rebound_stop_gap_m"] == 0.08
 
 
 # --- bad input: exit 2 naming the key, no traceback, nothing written ----------------------------

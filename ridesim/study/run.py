@@ -111,6 +111,10 @@ def _mechanisms(vehicle: Vehicle, out: Path, by_speed: dict, tyre_rows: dict, ty
     rate_f, defl_f = _peak_rate(out / "speeds" / "v030.0kmh", "fl")
     c_front = vehicle.axle("front").damper_n_s_per_m
     k_front = vehicle.axle("front").spring_rate_n_per_m
+    table = vehicle.axle("front").table_damper  # a force-velocity table: its bump force at that speed
+    f_damper = float(table.force_n(rate_f, c_front)) if table is not None else c_front * rate_f
+    source = (f", from its table; a linear damper of coefficient {c_front:.0f} N s/m would give "
+              f"{c_front * rate_f:.0f} N") if table is not None else ""
     f1 = {m: row["f1"] for m, row in tyre_rows.items()}
     lo, hi = min(f1, key=f1.get), max(f1, key=f1.get)
     return {
@@ -123,8 +127,8 @@ def _mechanisms(vehicle: Vehicle, out: Path, by_speed: dict, tyre_rows: dict, ty
         "spring": ("On a pulse this short the response is an impulse response of the body and wheel-hop modes "
                    "together; the spring does not detune a resonance monotonically here (see the numbers)."),
         "damper": (f"On the bump the front suspension closes at up to {rate_f:.2f} m/s while deflecting "
-                   f"{1000 * defl_f:.0f} mm: the damper's force (about {c_front * rate_f:.0f} N) is "
-                   f"{c_front * rate_f / (k_front * defl_f):.1f} times the spring's ({k_front * defl_f:.0f} N, both "
+                   f"{1000 * defl_f:.0f} mm: the damper's force (about {f_damper:.0f} N{source}) is "
+                   f"{f_damper / (k_front * defl_f):.1f} times the spring's ({k_front * defl_f:.0f} N, both "
                    "taken at the wheel without installation ratios), and doubling it sends more of the "
                    "impulse into the body; damping lowers responses near the body resonance on long waves, not "
                    "on a short obstacle."),

@@ -182,7 +182,7 @@ class TopMount(_Model):
 
     stiffness_n_per_m: float = Field(ge=1.0e4, le=1.0e8)
     damping_n_s_per_m: float = Field(default=0.0, ge=0.0, le=1.0e5)
-    mass_kg: float = Field(default=0.5, gt=0.0, le=10.0)  # the mount's inner sleeve and bearing
+    mass_kg: float = Field(default=0.5, gt=0.0, le=10.0)  # inner sleeve and bearing: part of strut_rod_mass_kg
 
 
 class Recession(_Model):

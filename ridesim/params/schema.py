@@ -338,6 +338,9 @@ class MacPhersonAxle(_Axle):
 
     @model_validator(mode="after")
     def _shares(self):
+        if self.top_mount is not None and self.top_mount.mass_kg >= self.strut_rod_mass_kg:
+            raise ValueError(f"top_mount.mass_kg = {self.top_mount.mass_kg}: must be below strut_rod_mass_kg = "
+                             f"{self.strut_rod_mass_kg} (the rod's mass includes its top mount)")
         return self._check_shares("wheel_mass_share", "knuckle_mass_share", "arm_mass_share")
 
 

@@ -55,7 +55,9 @@ class MacPherson(Suspension):
             "springref": free,
             "top_mount": self._top_mount(fa, preload, corner),
             **self.elements(fa, corner, preload, free),
-            "rod_mass": fa.strut_rod_mass_kg,
+            # a top mount takes its mass from the rod's (strut_rod_mass_kg holds the mount): both sit at the
+            # strut top, so the car's mass and its distribution are unchanged
+            "rod_mass": fa.strut_rod_mass_kg - (fa.top_mount.mass_kg if fa.top_mount else 0.0),
             "wheel_pos": wc - P["lca_outer"],
             "tie_outer": P["tie_rod_outer"] - P["lca_outer"],
             "tie_inner": P["tie_rod_inner"] - cog,

@@ -187,6 +187,10 @@ BAD = {
     "missing csv": ('[front.damper]\nfile = "nowhere.csv"\n', "front.damper.file", "nowhere.csv"),
     "bad csv": ('[front.damper]\nfile = "sheet.csv"\n', "front.damper.file", "line 3"),
     "csv wrong sign": ('[rear.damper]\nfile = "signs.csv"\n', "rear.damper", "wrong sign"),
+    "binary csv": ('[front.jounce_bumper]\ngap_m = 0.05\nfile = "binary.csv"\n', "front.jounce_bumper.file",
+                   "not a text"),
+    "csv and table": ('[front.spring]\nfile = "sheet.csv"\npoints = [[0.1, 100.0], [0.2, 300.0]]\n', "front.spring",
+                      "not both"),
 }
 
 
@@ -195,6 +199,7 @@ def test_bad_element_input_exits_2_naming_the_key(tmp_path, case):
     text, key, words = BAD[case]
     (tmp_path / "sheet.csv").write_text("velocity_m_s,force_n\n0.1,100\n0.5,lots\n")
     (tmp_path / "signs.csv").write_text("-1.0,-900\n-0.1,-100\n0,0\n0.1,-50\n1.0,500\n")
+    (tmp_path / "binary.csv").write_bytes(b"\xff\xfe\x00\x01garbage")
     car = tmp_path / "car.toml"
     car.write_text('base = "baseline"\n' + text)
     out = tmp_path / "out"
@@ -219,3 +224,17 @@ def test_damper_csv_is_read_as_a_dyno_sheet_gives_it(tmp_path):
     # the resolved vehicle (summary.json's) validates again without the file
     (tmp_path / "front.csv").unlink()
     assert validate(v.model_dump(mode="json")) == v
+
+
+def test_stop_and_spring_tables_from_csv(tmp_path):
+    (tmp_path / "bumper.csv").write_text("deflection_m,force_n\n0,0\n0.01,400\n0.03,4500\n")
+    (tmp_path / "spring.csv").write_text("0.1,2130\n0.2,4500\n0.3,8000\n")
+    car = tmp_path / "car.toml"
+    car.write_text('base = "baseline"\n[rear.jounce_bumper]\ngap_m = 0.05\nfile = "bumper.csv"\n'
+                   '[front.spring]\nfile = "spring.csv"\n')
+    v = load_vehicle(str(car))
+    assert v.rear.jounce_bumper.points == [(0.0, 0.0), (0.01, 400.0), (0.03, 4500.0)]
+    assert v.front.spring.points[0] == (0.0, 0.0) and v.front.spring.points[-1] == (0.3, 8000.0)
+    from ridesim.dyno import run_dyno
+
+    assert run_dyno(v)["all_within_tolerance"]

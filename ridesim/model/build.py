@@ -27,6 +27,7 @@ from ridesim.model.report import static_tyre_loads, vehicle_report
 from ridesim.model.suspensions import suspension_of
 from ridesim.names import BODY_JOINTS, CORNER_AXLE, CORNERS, DRIVE, WHEEL_REL, corner_part
 from ridesim.params import GRAVITY, Vehicle
+from ridesim.params.schema import ELEMENT_KEYS
 from ridesim.tyre.structures import STRUCTURES, TENDON
 
 
@@ -143,9 +144,6 @@ class Geometry:
     qpos_eq: np.ndarray
 
 
-ELEMENTS = ("damper", "spring", "jounce_bumper", "rebound_stop", "recession", "top_mount")
-
-
 def _canonical(vehicle: Vehicle) -> Vehicle:
     """The vehicle with fixed spring rates and damper values and none of the force elements of
     ridesim.params.elements (its geometry stage's key): tables and stops do not move the static
@@ -154,7 +152,7 @@ def _canonical(vehicle: Vehicle) -> Vehicle:
     values = {"spring_rate_n_per_m": CANONICAL_SPRING_N_PER_M, "damper_n_s_per_m": CANONICAL_DAMPER_N_S_PER_M}
 
     def axle(a):
-        return a.model_copy(update=values | {k: None for k in ELEMENTS if k in type(a).model_fields})
+        return a.model_copy(update=values | {k: None for k in ELEMENT_KEYS if k in type(a).model_fields})
 
     return vehicle.model_copy(update={"front": axle(vehicle.front), "rear": axle(vehicle.rear)})
 

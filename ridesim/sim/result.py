@@ -34,6 +34,10 @@ class SimResult:
     # an iterated tyre model: the effective road it converged to, per corner at every step (road
     # coordinates), what a linear model of the same run feels (ridesim.optimize.screen)
     effective_road: dict[str, np.ndarray] | None = None
+    # per corner and stop (jounce_bumper, rebound_stop): its force at the wheel over the record (N),
+    # for cars with stop tables (ridesim.model.elements); empty otherwise
+    stop_forces: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    stops: dict[str, dict[str, dict]] = field(default_factory=dict)  # summary.json's "stops" (full rate)
 
 
 def failure(reason: str, **kw) -> SimResult:

@@ -208,11 +208,11 @@ def test_tendon_spring_keeps_every_objective_within_0p1_percent_of_the_segment_l
     by the exact law (one actuator and the tendon's quadratic spring): every objective of 20
     designs per preset stays within 0.1 % of the segment law's (tests/data, computed on main
     13887a1). A later change of the physics that moves them is a new reference, not a fix here."""
+    from dataclasses import replace
+
     from ridesim.optimize import OptimisationSpec
     from ridesim.sim.simulate import simulate
     from ridesim.summary import build_summary
-
-    from dataclasses import replace
 
     ref = json.loads((Path(__file__).parent / "data" / "objectives_segment_tyre.json").read_text())
     spec = OptimisationSpec(ridesim.load_vehicle(preset))

@@ -5,6 +5,8 @@
 - ``zoh``: exact zero-order-hold discretisation of many continuous systems at once;
 - ``run_batch``: the recursion x[k+1] = A x[k] + f[k] of many systems at once (the designs on
   the last axis), in blocks of states that do not couple;
+- ``modal_recursion``: the same in modal coordinates, one complex scalar recursion per mode,
+  for all the modes of all the designs at once;
 - ``DiscreteSystem`` and ``respond``: one system with outputs, driven in its modal coordinates
   (one scalar filter per mode, scipy.signal.lfilter), with the direct recursion as the fallback.
 """
@@ -59,6 +61,20 @@ def run_batch(blocks: list[tuple[slice, np.ndarray]], forcing: np.ndarray, hist:
         for sx, ad in blocks:
             np.einsum("ijp,jp->ip", ad, hist[k, sx], out=hist[k + 1, sx])
         hist[k + 1] += forcing[k]
+    return hist
+
+
+def modal_recursion(hist: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """eta[k+1] = e eta[k] + w[k] for many scalar modes at once, in place in ``hist`` (n x ...,
+    ``hist[0]`` the initial values, ``hist[k + 1]`` holding w[k] on entry): one multiply and
+    one add per time step over every mode of every design (``e`` broadcast against
+    ``hist[k]``), the elementwise loops compiled in numpy. Measured on this machine for 1,012
+    steps of 7,168 modes: 14 ms; LAPACK's bidiagonal solve (zgtsv) of the same recursion laid
+    end to end: 0.43 s."""
+    tmp = np.empty_like(hist[0])
+    for k in range(1, hist.shape[0]):
+        np.multiply(hist[k - 1], e, out=tmp)
+        np.add(hist[k], tmp, out=hist[k])
     return hist
 
 

@@ -11,6 +11,11 @@ the plain study-scale run, and IGD+ against the union front of every run in the 
   (b) a 5x smaller budget (100 x 10 = 1000): screened >= 95 % of the plain study-scale run;
   plus the plain run at the small budget (what the screen adds) and a 30 s budget (50 x 10).
 
+Throughput of the linear model itself (``--throughput [N]``, default 10^5 designs): seconds for
+N random designs in the 0.5-2 box through LinearScreen.evaluate with the direct recursion of
+the states (``recursion="direct"``, the screen's recursion before the modal one) and with the
+modal recursion (the default), and the largest relative difference in f1..f12 between them.
+
 Run: python scripts/bench_screen.py [--seeds 1,2] [--workers 2] [--out DIR] [--quick]
 (about 15 min on 2 cores; --quick: tiny budgets, to try the script). With --out, a run already
 finished there by an earlier call is replayed from its store (nothing simulated) and keeps the
@@ -65,14 +70,35 @@ def run(spec: OptimisationSpec, folder: Path, screen: str, pop: int, gens: int, 
     return best
 
 
+def throughput(spec: OptimisationSpec, n: int) -> None:
+    """Seconds for ``n`` designs, direct recursion against modal; both on the same machine, back to back."""
+    from ridesim.optimize.screen import LinearScreen
+
+    xs = np.random.default_rng(0).uniform(0.5, 2.0, (n, 4))
+    got = {}
+    for recursion in ("direct", "modal"):
+        screen = LinearScreen(spec, recursion=recursion)
+        screen.evaluate(xs[:64])  # warm: work arrays, imports
+        t0 = time.perf_counter()
+        got[recursion] = screen.evaluate(xs)
+        print(f"{recursion:6s} recursion: {n:,} designs in {time.perf_counter() - t0:.1f} s", flush=True)
+    rel = np.abs(got["modal"].objectives / got["direct"].objectives - 1).max()
+    print(f"largest relative difference in f1..f12, modal against direct: {rel:.1e}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--throughput", type=int, nargs="?", const=100_000, default=None, metavar="N",
+                        help="only time the linear model on N designs (default 10^5), direct against modal")
     parser.add_argument("--seeds", default="1,2", help="seeds of the small budgets")
     parser.add_argument("--study-seeds", default="1", help="seeds of the study-scale pair (about 12 min each)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", type=Path, default=None, help="keep the run folders here")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
+    if args.throughput:
+        throughput(OptimisationSpec(load_vehicle("baseline")), args.throughput)
+        return
     seeds = [int(s) for s in args.seeds.split(",")]
     study_seeds = [int(s) for s in args.study_seeds.split(",")]
     spec = OptimisationSpec(load_vehicle("baseline"))

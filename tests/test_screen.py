@@ -189,3 +189,33 @@ def test_resume_refuses_damaged_seeds(screened, tmp_path):
         r = _run(folder, "--screen", "linear", "--resume", check=False)
         assert r.returncode == 2 and "screen.npz" in r.stderr and "Traceback" not in r.stderr, (label, r.stderr)
         assert (folder / "best.json").read_text() == before
+
+
+def test_modal_recursion_is_the_direct_recursion(spec, screen):
+    # the box's corners and centre (3^4 designs) and random designs: the modal recursion (the
+    # screen's) against the direct recursion of the states (today's before the modal one, kept)
+    grid = np.array(np.meshgrid(*[[0.5, 1.0, 2.0]] * 4)).reshape(4, -1).T
+    xs = np.vstack([grid, np.random.default_rng(11).uniform(0.5, 2.0, (40, 4))])
+    modal = screen.evaluate(xs)
+    direct = LinearScreen(spec, recursion="direct").evaluate(xs)
+    rel = np.abs(modal.objectives / direct.objectives - 1).max()
+    print(f"largest relative difference in f1..f12: {rel:.1e}")  # measured: 7e-14
+    assert rel < 1e-9
+    np.testing.assert_allclose(modal.constraints, direct.constraints, rtol=1e-9, atol=1e-15)
+    np.testing.assert_array_equal(modal.airborne_s, direct.airborne_s)
+    np.testing.assert_array_equal(modal.ok, direct.ok)
+    # the signals themselves, and a design the modal path hands to the direct one
+    r_m, r_d = screen.responses(xs[:5]), LinearScreen(spec, recursion="direct").responses(xs[:5])
+    for name in r_m:
+        assert np.abs(r_m[name] - r_d[name]).max() <= 1e-11 * np.abs(r_d[name]).max(), name
+
+
+def test_ill_conditioned_designs_fall_back_to_the_direct_recursion(spec, screen, monkeypatch):
+    from ridesim.optimize import screen as screen_module
+
+    xs = np.random.default_rng(12).uniform(0.5, 2.0, (6, 4))
+    ref = screen.evaluate(xs).objectives
+    monkeypatch.setattr(screen_module, "MAX_MODAL_CONDITION", 0.0)  # every eigenbasis "ill-conditioned"
+    out, bad = screen._modal_records(xs)
+    assert bad.all()
+    np.testing.assert_allclose(screen.evaluate(xs).objectives, ref, rtol=1e-9)

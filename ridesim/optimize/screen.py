@@ -15,11 +15,16 @@ What differs: the model is linear (no lift-off, no bump stops, design-point kine
 starts from its static state on the road ``SCREEN_HISTORY_S`` before the run's first step
 (forgotten to < 0.5 % in every objective by the recorded window); and it runs on its own time
 step ``SCREEN_DT_S`` (4 ms; the Wk filter's lowest allowed rate is 250 Hz): exact
-zero-order-hold discretisation per design (ridesim.lti.zoh), the road heights and rates held
-at each step's midpoint, and one recursion vectorised over the designs of a chunk (designs on
-the last axis), split into the symmetric and antisymmetric halves of a left/right-symmetric
-car. Against the same model at the multibody's 1 ms step the objectives differ by less than
-0.5 % (``scripts/linear_vs_multibody.py``, tests).
+zero-order-hold discretisation per design, the road heights and rates held at each step's
+midpoint, split into the symmetric and antisymmetric halves of a left/right-symmetric car, and
+run in each design's modal coordinates: one complex scalar recursion per mode, all the modes
+of all the designs of a chunk stepped together (ridesim.lti.modal_recursion), with the modal
+inputs and the outputs as matrix products and the Wk filter as scipy's sosfilt. The direct
+recursion of the states (ridesim.lti.zoh and run_batch, ``recursion="direct"``) is kept as the
+reference (the two agree to 1e-13 relative in every objective, tests) and as the fallback for
+a design whose eigenvector matrix is ill-conditioned (timing of 10^5 designs: ``python
+scripts/bench_screen.py --throughput``). Against the same model at the multibody's 1 ms step
+the objectives differ by less than 0.5 % (``scripts/linear_vs_multibody.py``, tests).
 
 A linear design "fails" like a multibody run when its tyre force (static load plus the linear
 dynamic load) stays at or below zero longer than the spec's ``max_airborne_s``: the linear
@@ -39,7 +44,7 @@ from scipy import signal
 from ridesim import comfort
 from ridesim.errors import InputError
 from ridesim.linear import LinearCar, first_order, matrices
-from ridesim.lti import run_batch, zoh
+from ridesim.lti import MAX_MODAL_CONDITION, modal_recursion, run_batch, zoh
 from ridesim.names import (
     AXLE_CORNERS,
     CONSTRAINT_NAMES,
@@ -82,7 +87,7 @@ class LinearScreen:
     designs; ``evaluate(xs)`` returns their objectives and constraints."""
 
     def __init__(self, spec: OptimisationSpec, dt_s: float = SCREEN_DT_S, history_s: float = SCREEN_HISTORY_S,
-                 car=None):
+                 car=None, recursion: str = "modal"):
         from ridesim.model.build import build_car
 
         bad = [v for v in spec.variables if v in UNSUPPORTED]
@@ -95,7 +100,9 @@ class LinearScreen:
         if not profile.road_following:
             raise InputError(f"--screen linear: tyre model {spec.config.tyre_model!r} has no effective road profile "
                              "for the linear model (allowed: any road-following enveloping)")
-        self.spec, self.dt = spec, float(dt_s)
+        if recursion not in ("modal", "direct"):
+            raise ValueError(f"recursion {recursion!r}: allowed 'modal', 'direct'")
+        self.spec, self.dt, self.recursion = spec, float(dt_s), recursion
         cfg, vehicle = spec.config, spec.vehicle
         road = spec.road.build()
         car = car if car is not None else build_car(vehicle, timestep_s=cfg.timestep_s)
@@ -121,7 +128,7 @@ class LinearScreen:
         self.static = np.asarray(self.lin.static_load_n, dtype=float)
         self.limit = {a: vehicle.axle(a).limit_travel_m for a in AXLE_CORNERS}
         self._basis()
-        self._buffer = np.empty(0)
+        self._buffers: dict[str, np.ndarray] = {}
 
     def _basis(self) -> None:
         """A and B of the state-space model as a base plus one increment per design factor (the
@@ -164,6 +171,14 @@ class LinearScreen:
         self.kt0, self.ct0 = base.kt, base.ct
         self.dkt = np.array([base.scaled({n: 2.0}).kt - base.kt for n in self.spec.variables]).reshape(-1, 4)
         self.ut, self.ut_mid = self.u @ ur, self.u_mid @ ur  # inputs in the recursion's coordinates
+        self.ut_mid_c = self.ut_mid.astype(complex)  # the modal inputs' product is complex
+        self.wk_sos = comfort.weighting_sos(self.fs, "Wk")
+        self.point_rows = np.array([[1.0, base.points[pt][1], -base.points[pt][0]] for pt in POINTS])  # (4, 3)
+        # the outputs' direct part from the inputs (8, n), where no variable changes B or the tyre
+        self.direct = None
+        if not (self.db.any() or self.dkt.any()):
+            acc = (self.point_rows @ tr[7:10] @ bt) @ self.ut.T
+            self.direct = np.vstack([acc, self.kt0[:, None] * self.u[:, :4].T + self.ct0[:, None] * self.u[:, 4:].T])
         # body accelerations (heave, roll, pitch) are rows 7..9 of A x + B u in x = [q, q']; in the
         # recursion's coordinates xi (x = tr xi) that is (tr A~)[7:10] xi + (tr B~ ur^T)[7:10] u
         self.acc_rows = tr[7:10]
@@ -186,20 +201,119 @@ class LinearScreen:
         """The recorded signals of designs ``xs`` (time first, designs last): ``a_w`` (n, 4
         points, P) Wk-weighted point accelerations, ``dyn`` (n, 4 corners, P) dynamic tyre loads
         (N), ``defl`` (n, 4, P) suspension deflections (m, + jounce)."""
-        xs = np.atleast_2d(np.asarray(xs, dtype=float))
-        p = xs.shape[0]
+        return {k: np.ascontiguousarray(v.transpose(2, 1, 0)) for k, v in self._records(xs).items()}
+
+    def _designs(self, xs: np.ndarray):
+        """Per design: A, B (recursion coordinates), the tyre stiffness and the static start."""
         d = xs - 1.0  # factor increments
         a = self.a0[None] + np.einsum("pv,vij->pij", d, self.da)
         b = self.b0[None] + np.einsum("pv,vij->pij", d, self.db)
         kt = self.kt0[None] + d @ self.dkt  # (P, 4)
-        n, n_x = self.t.size, 14
-        if self._buffer.size < n * n_x * p:  # kept between calls: touching new memory costs as much as the loop
-            self._buffer = np.empty(n * n_x * p)
-        hist = self._buffer[: n * n_x * p].reshape(n, n_x, p)  # the state at every sample
         # the static state on the first input: K q = K_t r, i.e. (M^-1 K) q = (M^-1 K_t) r, in x
         ax, bx = self.tr @ a @ self.tr.T, self.tr @ b @ self.ur.T
         q0 = np.linalg.solve(-ax[:, 7:, :7], (bx[:, 7:, :4] @ self.u[0, :4])[..., None])[..., 0]
-        hist[0] = (np.concatenate([q0, np.zeros_like(q0)], axis=1) @ self.tr).T
+        xi0 = np.concatenate([q0, np.zeros_like(q0)], axis=1) @ self.tr  # (P, 14)
+        return a, b, kt, xi0
+
+    def _records(self, xs: np.ndarray) -> dict[str, np.ndarray]:
+        """The recorded signals of designs ``xs``, designs first: ``a_w``, ``dyn``, ``defl``
+        (P, 4, n recorded; views of work arrays that the next call overwrites), in modal
+        coordinates (``_modal_records``), designs whose eigenbasis is ill-conditioned through the
+        direct recursion (``_stepwise_records``; all of them with ``recursion="direct"``)."""
+        xs = np.atleast_2d(np.asarray(xs, dtype=float))
+        if self.recursion == "direct":
+            return self._stepwise_records(xs)
+        out, bad = self._modal_records(xs)
+        if bad.any():
+            for name, arr in self._stepwise_records(xs[bad]).items():
+                out[name][bad] = arr
+        return out
+
+    def _modal_records(self, xs: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """The recursion of every design in its modal coordinates, batched over the designs.
+
+        Per design and block of states (``_basis``): A = V L V^-1, so the exact zero-order-hold
+        step is eta[k+1] = exp(L dt) eta[k] + diag(phi1) V^-1 B u[k] (phi1 = (exp(l dt) - 1) / l),
+        one complex scalar recursion per mode (one of each conjugate pair, doubled in the
+        outputs): a single elementwise multiply-add per time step over all the designs' modes
+        (``modal_recursion``), in place in buffers kept between calls. The modal inputs and the
+        outputs (body accelerations, tyre loads, deflections: Re(C V eta) + D u) are one matrix
+        product per chunk or per design (BLAS); the Wk filter is scipy's compiled sosfilt.
+        Returns the records and a mask of the designs whose eigenvector matrix is too
+        ill-conditioned for this (left to the direct recursion; their records are zeros here).
+        """
+        p = xs.shape[0]
+        a, b, kt, xi0 = self._designs(xs)
+        n, i0 = self.t.size, self.i0
+        n_out = 4 + 4 + 4  # point accelerations, dynamic tyre loads, deflections
+        c = np.zeros((p, n_out, 14))  # outputs from the state xi
+        c[:, :4] = np.einsum("ij,pjk->pik", self.point_rows @ self.acc_rows, a)
+        c[:, 4:8] = -kt[:, :, None] * self.maps["wheel"][None] - self.ct0[None, :, None] * self.maps["wheel_rate"][None]
+        c[:, 8:12] = self.maps["defl"][None]
+        bad = np.zeros(p, dtype=bool)
+        modes = []  # per block: discrete eigenvalues, weights, eigenvectors, V^-1, modal input matrix
+        for sx, su in self.blocks:
+            lam, vec = np.linalg.eig(a[:, sx, sx])
+            with np.errstate(all="ignore"):
+                vinv = np.linalg.inv(vec)
+            cond = np.abs(vec).sum(axis=1).max(axis=-1) * np.abs(vinv).sum(axis=1).max(axis=-1)
+            bad |= ~(cond < MAX_MODAL_CONDITION) | ~np.isfinite(lam).all(axis=1)
+            # one mode of each conjugate pair (imag > 0) and the real modes first, then the rest
+            order = np.argsort(lam.imag < 0, axis=1, kind="stable")[:, : int((lam.imag >= 0).sum(axis=1).max())]
+            lam = np.take_along_axis(lam, order, axis=1)
+            z = lam * self.dt
+            e = np.exp(z)
+            phi1 = np.where(np.abs(z) > 1e-8, (e - 1.0) / np.where(z == 0, 1.0, z), 1.0 + z / 2) * self.dt
+            weight = np.where(lam.imag > 0, 2.0, np.where(lam.imag == 0, 1.0, 0.0))  # 0: padding
+            vinv = np.take_along_axis(vinv, order[:, :, None], axis=1)
+            vec = np.take_along_axis(vec, order[:, None, :], axis=2)
+            modes.append((sx, su, e, weight, vec, vinv, phi1[..., None] * (vinv @ b[:, sx, su])))
+        k = sum(m[2].shape[1] for m in modes)  # modes of both blocks, side by side
+        hist = self._buffer_of("modal", (n, p, k), complex)  # eta at every sample
+        g = np.zeros((8, p, k), dtype=complex)  # modal inputs from the recursion's inputs
+        cm = np.empty((p, n_out, k), dtype=complex)  # outputs from eta (weights: conjugates)
+        e_all = np.empty((p, k), dtype=complex)
+        j = 0
+        for sx, su, e, weight, vec, vinv, gb in modes:
+            sl = slice(j, j + e.shape[1])
+            j = sl.stop
+            e_all[:, sl] = e
+            g[su, :, sl] = gb.transpose(2, 0, 1)
+            hist[0, :, sl] = np.einsum("pij,pj->pi", vinv, xi0[:, sx])
+            cm[:, :, sl] = (c[:, :, sx] @ vec) * weight[:, None, :]
+        np.matmul(self.ut_mid_c[:-1], g.reshape(8, p * k), out=hist[1:].reshape(n - 1, p * k))
+        modal_recursion(hist, e_all)
+        # outputs (P, outputs, n): Re(cm eta) = [cm.re, -cm.im] [eta.re; eta.im] (one product per design)
+        cf = np.empty((p, n_out, 2 * k))
+        cf[:, :, 0::2], cf[:, :, 1::2] = cm.real, -cm.imag
+        y = self._buffer_of("outputs", (p, n_out, n), float)
+        np.matmul(cf, hist.view(float).transpose(1, 2, 0), out=y)
+        # the inputs' direct part: point accelerations from B u, tyre loads k_t road + c_t road rate
+        if self.direct is not None:  # the same for every design (no variable changes the tyre)
+            y[:, :8] += self.direct
+        else:
+            y[:, :4] += np.einsum("ij,pjk->pik", self.point_rows @ self.acc_rows, b) @ self.ut.T
+            y[:, 4:8] += kt[:, :, None] * self.u[:, :4].T + self.ct0[:, None] * self.u[:, 4:].T
+        a_w = signal.sosfilt(self.wk_sos, y[:, :4], axis=-1)[:, :, i0:]
+        return {"a_w": a_w, "dyn": y[:, 4:8, i0:], "defl": y[:, 8:12, i0:]}, bad
+
+    def _buffer_of(self, name: str, shape: tuple, dtype) -> np.ndarray:
+        """A work array kept between calls (touching new memory costs as much as the recursion)."""
+        size = int(np.prod(shape))
+        buf = self._buffers.get(name)
+        if buf is None or buf.size < size or buf.dtype != dtype:
+            buf = self._buffers[name] = np.empty(size, dtype=dtype)
+        return buf[:size].reshape(shape)
+
+    def _stepwise_records(self, xs: np.ndarray) -> dict[str, np.ndarray]:
+        """The same records by the direct recursion of the states (ridesim.lti.run_batch, one
+        matrix step per time step over the designs): the reference of ``_modal_records``
+        (tests) and its fallback for designs with an ill-conditioned eigenbasis."""
+        p = xs.shape[0]
+        a, b, kt, xi0 = self._designs(xs)
+        n, n_x = self.t.size, 14
+        hist = np.empty((n, n_x, p))  # the state at every sample
+        hist[0] = xi0.T
         steps = []
         forcing = np.empty((n - 1, n_x, p))
         for sx, su in self.blocks:
@@ -215,14 +329,13 @@ class LinearScreen:
         for sx, _ in self.blocks:
             rows = np.flatnonzero(np.abs(ca[:, :, sx]).max(axis=(0, 2)) > 0)  # the block's own rows
             acc[:, rows] += np.einsum("kjp,pij->kip", hist[:, sx], ca[:, rows, sx])
-        acc_w = signal.sosfilt(comfort.weighting_sos(self.fs, "Wk"), acc, axis=0)[i0:]
-        rows = np.array([[1.0, self.lin.points[pt][1], -self.lin.points[pt][0]] for pt in POINTS])  # (4, 3)
-        a_w = np.einsum("ij,kjp->kip", rows, acc_w)
+        acc_w = signal.sosfilt(self.wk_sos, acc, axis=0)[i0:]
+        a_w = np.einsum("ij,kjp->kip", self.point_rows, acc_w)
         rec = hist[i0:]
         out = {name: _sparse_map(m, rec) for name, m in self.maps.items()}
         road, road_rate = self.u[i0:, :4, None], self.u[i0:, 4:, None]
         dyn = kt.T[None] * (road - out["wheel"]) + self.ct0[None, :, None] * (road_rate - out["wheel_rate"])
-        return {"a_w": a_w, "dyn": dyn, "defl": out["defl"]}
+        return {"a_w": a_w.transpose(2, 1, 0), "dyn": dyn.transpose(2, 1, 0), "defl": out["defl"].transpose(2, 1, 0)}
 
     def signals(self, x) -> dict[str, np.ndarray]:
         """One design's recorded signals by their signals.parquet names (ridesim.names):
@@ -236,25 +349,23 @@ class LinearScreen:
         return out
 
     def _chunk(self, xs: np.ndarray):
-        r = self.responses(xs)
+        r = self._records(xs)  # (P, n, 4) each
         t0 = float(self.t[self.i0])
         windows = comfort.study_windows_s(self.lin.wheelbase_m, self.spec.config.speed_kmh)
-        points = {}
-        for i, pt in enumerate(POINTS):
-            local, glob = _deltas(r["a_w"][:, i], self.fs, windows, self.timing, t0)
-            points[pt] = {"delta_rms_local": local, "delta_rms_global": glob}
+        local, glob = _deltas(r["a_w"], self.fs, windows, self.timing, t0)  # (P, 4 points) each
+        points = {pt: {"delta_rms_local": local[:, i], "delta_rms_global": glob[:, i]} for i, pt in enumerate(POINTS)}
         dyn, defl = r["dyn"], r["defl"]
-        n = dyn.shape[0]
-        dyn_rms = np.sqrt(np.einsum("kcp,kcp->cp", dyn, dyn) / n)  # (4, P)
-        defl_rms = np.sqrt(np.einsum("kcp,kcp->cp", defl, defl) / n)
-        defl_std = np.std(defl, axis=0)
+        n = dyn.shape[2]
+        dyn_rms = np.sqrt(np.einsum("pck,pck->cp", dyn, dyn) / n)  # (4, P)
+        defl_rms = np.sqrt(np.einsum("pck,pck->cp", defl, defl) / n)
+        defl_std = np.std(defl, axis=2).T
         axles = {}
         for axle, corners in AXLE_CORNERS.items():
             idx = [CORNERS.index(c) for c in corners]
             axles[axle] = {"rel_dyn_load_rms": np.mean(dyn_rms[idx] / self.static[idx, None], axis=0),
                            "susp_defl_rms_m": np.mean(defl_rms[idx], axis=0),
                            "susp_defl_std_m": np.mean(defl_std[idx], axis=0)}
-        airborne = _longest_run(dyn <= 1e-6 - self.static[None, :, None]).T / self.fs  # (P, 4)
+        airborne = _longest_run(dyn <= (1e-6 - self.static)[:, None]) / self.fs  # (P, 4)
         blocks = {"point": points, "axle": axles}
         objectives = np.stack([blocks[o.kind][o.source][o.metric] for o in OBJECTIVES], axis=1)
         constraints = np.stack([axles[a]["susp_defl_std_m"] - self.limit[a] / 3.0 for a in ("front", "rear")],
@@ -301,30 +412,36 @@ def _sparse_map(m: np.ndarray, hist: np.ndarray) -> np.ndarray:
 
 
 def _deltas(a_w: np.ndarray, fs_hz: float, windows_s, timing, t0_s: float) -> list[np.ndarray]:
-    """comfort.delta_rms's ``delta`` for each window, along the first axis (time) of ``a_w``:
-    the running RMS over a window starting at each sample (study eq 24), its maximum from the
-    window that ends when the front tyre first feels the bump to the one that starts when the
-    rear tyre leaves it, minus its value at the first of them."""
-    c = np.concatenate([np.zeros((1,) + a_w.shape[1:]), np.cumsum(a_w * a_w, axis=0)])
+    """comfort.delta_rms's ``delta`` for each window, along the last axis (time) of ``a_w``
+    (designs, points, time): the running RMS over a window starting at each sample (study eq
+    24), its maximum from the window that ends when the front tyre first feels the bump to the
+    one that starts when the rear tyre leaves it, minus its value at the first of them."""
+    c = np.empty(a_w.shape[:-1] + (a_w.shape[-1] + 1,))
+    c[..., 0] = 0.0
+    np.cumsum(a_w * a_w, axis=-1, out=c[..., 1:])
     i_hit = int(round((timing.front_first_s - t0_s) * fs_hz))
     i_end = int(round((timing.rear_last_s - t0_s) * fs_hz))
     out = []
     for window_s in windows_s:
         n = max(int(round(window_s * fs_hz)), 1)
         i_before = i_hit - n
-        if i_before < 0 or i_end + n > a_w.shape[0]:
+        if i_before < 0 or i_end + n > a_w.shape[-1]:
             raise ValueError("the record does not hold the bump's windows")
-        r = np.sqrt(np.maximum(c[i_before + n : i_end + 1 + n] - c[i_before : i_end + 1], 0.0) / n)
-        out.append(np.max(r, axis=0) - r[0])
+        r = np.sqrt(np.maximum(c[..., i_before + n : i_end + 1 + n] - c[..., i_before : i_end + 1], 0.0) / n)
+        out.append(np.max(r, axis=-1) - r[..., 0])
     return out
 
 
 def _longest_run(flags: np.ndarray) -> np.ndarray:
-    """Longest run of True along the first axis, in samples, per column."""
-    n = flags.shape[0]
-    index = np.arange(n).reshape((n,) + (1,) * (flags.ndim - 1))
-    last_false = np.maximum.accumulate(np.where(flags, -1, index), axis=0)
-    return np.max(np.where(flags, index - last_false, 0), axis=0)
+    """Longest run of True along the last axis, in samples, per row (the other axes): from the
+    runs' starts and ends (np.diff of the flags), not a pass per sample."""
+    rows = flags.reshape(-1, flags.shape[-1])
+    edges = np.diff(np.pad(rows.view(np.int8), ((0, 0), (1, 1))), axis=1)  # +1 at a start, -1 after an end
+    start_row, start = np.nonzero(edges == 1)
+    end = np.nonzero(edges == -1)[1]  # the same rows, in the same order
+    out = np.zeros(rows.shape[0], dtype=np.int64)
+    np.maximum.at(out, start_row, end - start)
+    return out.reshape(flags.shape[:-1])
 
 
 SCREEN_POP_MIN = 100  # the screen's population: the run's, at least this

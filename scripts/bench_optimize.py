@@ -2,9 +2,11 @@
 (optimisation issue, issue 14).
 
 Prints, for the default model (baseline, 30 km/h bump course, default tyre model and start):
-  - ms per evaluation in one process, and its split: build (render + compile), inputs (the
-    coupling's road inputs and controls), the steady start, the simulation (rollout) and the
-    post-processing (signals and summary);
+  - ms per evaluation in one process, and its split: build (the optimiser's: the baseline car
+    with the design's numbers written into its arrays, ridesim.optimize.problem.design_car; the
+    render + compile of build_car is printed beside it), inputs (the coupling's road inputs and
+    controls), the steady start, the simulation (rollout) and the post-processing (signals and
+    summary);
   - the local process pool with 1 and 2 workers, the parallel efficiency 2 vs 1 (target
     >= 90 %) and the overhead ratio: pool wall x workers / the evaluations' own summed wall
     time (target <= 1.10);
@@ -28,6 +30,7 @@ from mujoco import rollout
 
 from ridesim.model.build import build_car
 from ridesim.optimize import LocalRunner, OptimisationSpec, evaluate_designs
+from ridesim.optimize.problem import design_car
 from ridesim.params import load_vehicle
 from ridesim.sim.simulate import _rollout_chunked, finish_run, prepare_run
 from ridesim.sim.steady import steady_start
@@ -49,10 +52,12 @@ def split(spec, designs, road):
     """Median time of each part of one evaluation, s."""
     parts = {"build": [], "inputs": [], "steady start": [], "simulation": [], "post-processing": []}
     cfg = spec.config
+    full = []
     for x in designs:
         v = spec.vehicle_for(x)
+        full.append(timed(lambda v=v: build_car(v, timestep_s=cfg.timestep_s)))
         t0 = time.perf_counter()
-        car = build_car(v, timestep_s=cfg.timestep_s)
+        car = design_car(spec, v) or build_car(v, timestep_s=cfg.timestep_s)
         t1 = time.perf_counter()
         setup = prepare_run(v, road, cfg, car)  # inputs, controls and the start
         t2 = time.perf_counter()
@@ -70,7 +75,7 @@ def split(spec, designs, road):
         t5 = time.perf_counter()
         for key, value in zip(parts, (t1 - t0, t2 - t1 - steady, steady, t4 - t3, t5 - t4)):
             parts[key].append(value)
-    return {k: float(np.median(v)) for k, v in parts.items()}
+    return {k: float(np.median(v)) for k, v in parts.items()}, float(np.median(full))
 
 
 def pool(spec, designs, workers):
@@ -122,7 +127,7 @@ def main(former: bool = False):
     designs = np.random.default_rng(0).uniform(0.5, 2.0, (N_DESIGNS, 4)).tolist()
     evaluate_designs(spec, designs[:2])  # warm this process's caches (geometry, road envelopes)
     serial = min(timed(lambda: evaluate_designs(spec, designs)) for _ in range(REPEATS)) / len(designs)
-    parts = split(spec, designs[:16], road)
+    parts, full_build = split(spec, designs[:16], road)
     pools = {w: pool(spec, designs, w) for w in (1, 2)}
     efficiency = pools[1][0] / (2 * pools[2][0])
     overhead = pools[2][0] * 2 / pools[2][1]
@@ -145,6 +150,7 @@ def main(former: bool = False):
     print(f"  one evaluation in this process           : {1000 * serial:6.1f} ms")
     print("  split of one evaluation (median)          : " + ", ".join(
         f"{k} {1000 * v:.1f} ms ({100 * v / total:.0f} %)" for k, v in parts.items()))
+    print(f"  build_car (render + compile), for that    : {1000 * full_build:6.1f} ms")
     print(f"  process pool, 1 worker                    : {1000 * pools[1][0] / len(designs):6.1f} ms per evaluation")
     print(f"  process pool, 2 workers                   : {1000 * pools[2][0] / len(designs):6.1f} ms per evaluation")
     print(f"  parallel efficiency 2 vs 1 workers        : {100 * efficiency:5.1f} %   (target >= 90 %)")

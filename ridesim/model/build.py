@@ -12,8 +12,10 @@ Steps (each checked by tests):
 
 from __future__ import annotations
 
+import copy
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import mujoco
@@ -24,7 +26,7 @@ from ridesim.model.kinematics import CornerKinematics, arm_dof, corner_kinematic
 from ridesim.model.mjcf import Preload, render
 from ridesim.model.report import static_tyre_loads, vehicle_report
 from ridesim.model.suspensions import suspension_of
-from ridesim.names import BODY_JOINTS, CORNER_AXLE, CORNERS, DRIVE, WHEEL_REL, corner_part
+from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNER_AXLE, CORNERS, DRIVE, WHEEL_REL, corner_part
 from ridesim.params import GRAVITY, Vehicle
 from ridesim.tyre.structures import STRUCTURES, TENDON
 
@@ -34,7 +36,7 @@ class BuiltCar:
     """A compiled car at design ride height, with what the post-processing needs."""
 
     vehicle: Vehicle
-    xml: str
+    source: str | Callable[[], str]  # its MJCF, or what renders it (a car whose numbers were written)
     model: mujoco.MjModel
     timestep_s: float
     tyres: str  # the tyre structure (ridesim.tyre.structures): tendon, ring or disc
@@ -46,6 +48,16 @@ class BuiltCar:
     info: dict = field(default_factory=dict)
     build_time_s: float = 0.0
     render_args: dict = field(default_factory=dict)  # start_x, contact, road_contact: to render its scene again
+    # the tendon-tyre model and its data at qpos_eq that gave the static loads and the report
+    statics: tuple[mujoco.MjModel, mujoco.MjData] | None = field(default=None, repr=False)
+
+    @property
+    def xml(self) -> str:
+        """The model's MJCF text (rendered on first use where the numbers were written into a
+        compiled model: ``car_for_numbers``)."""
+        if callable(self.source):
+            self.source = self.source()
+        return self.source
 
 
 def compile_xml(xml: str) -> mujoco.MjModel:
@@ -194,14 +206,7 @@ def build_car(
     """
     t0 = time.perf_counter()
     geo = _geometry_stage(_canonical(vehicle).model_dump_json(), float(timestep_s))
-    kin = {}
-    for c in CORNERS:
-        axle = vehicle.axle(CORNER_AXLE[c])
-        base = geo.kinematics[c]
-        k_r2 = axle.spring_rate_n_per_m * base.spring_ratio**2
-        geometric = base.wheel_rate_n_per_m - CANONICAL_SPRING_N_PER_M * base.spring_ratio**2
-        kin[c] = replace(base, wheel_rate_n_per_m=k_r2 + geometric,
-                         wheel_damping_n_s_per_m=axle.damper_n_s_per_m * base.damper_ratio**2)
+    kin = _design_kinematics(vehicle, geo)
     kw = dict(timestep_s=timestep_s, start_x=start_x)
     follow = dict(tyres=TENDON.name, contact=None, road_contact=None)  # the car that gives the static loads
     xml_follow = render(vehicle, geo.preload, **follow, **kw)
@@ -218,13 +223,95 @@ def build_car(
         model = compile_xml(xml)
         qpos_eq = _map_qpos(m_follow, geo.qpos_eq, model)
     car = BuiltCar(vehicle, xml, model, timestep_s, tyres, kin, geo.preload, qpos_eq,
-                   render_args=dict(start_x=start_x, contact=contact, road_contact=road_contact))
+                   render_args=dict(start_x=start_x, contact=contact, road_contact=road_contact),
+                   statics=(m_follow, d_eq))
     car.static_loads_n = static_tyre_loads(m_follow, d_eq)
     car.wheel_rel_z0 = {c: float(d_eq.sensordata[m_follow.sensor(corner_part(c, WHEEL_REL)).adr[0] + 2])
                         for c in CORNERS}
     car.info = vehicle_report(vehicle, car.kinematics, car.preload, m_follow, d_eq)
     car.build_time_s = time.perf_counter() - t0
     return car
+
+
+def _design_kinematics(vehicle: Vehicle, geo: Geometry) -> dict[str, CornerKinematics]:
+    """The geometry stage's kinematics with the vehicle's own spring rates and dampers."""
+    kin = {}
+    for c in CORNERS:
+        axle = vehicle.axle(CORNER_AXLE[c])
+        base = geo.kinematics[c]
+        k_r2 = axle.spring_rate_n_per_m * base.spring_ratio**2
+        geometric = base.wheel_rate_n_per_m - CANONICAL_SPRING_N_PER_M * base.spring_ratio**2
+        kin[c] = replace(base, wheel_rate_n_per_m=k_r2 + geometric,
+                         wheel_damping_n_s_per_m=axle.damper_n_s_per_m * base.damper_ratio**2)
+    return kin
+
+
+# vehicle entries that a compiled car takes as numbers only (Suspension.write_numbers): a car
+# that differs from another in these alone is that car with its arrays rewritten
+NUMBER_ENTRIES = {"front": ("spring_rate_n_per_m", "damper_n_s_per_m", "twist_beam_torsion_n_m_per_rad"),
+                  "rear": ("spring_rate_n_per_m", "damper_n_s_per_m", "twist_beam_torsion_n_m_per_rad")}
+
+
+def _without_numbers(vehicle: Vehicle) -> dict:
+    raw = vehicle.model_dump(mode="json")
+    for section, keys in NUMBER_ENTRIES.items():
+        for key in keys:
+            raw[section].pop(key, None)
+    return raw
+
+
+def numbers_only(base: Vehicle, vehicle: Vehicle) -> bool:
+    """Whether ``vehicle`` differs from ``base`` in NUMBER_ENTRIES alone (springs, dampers, the
+    twist beam's torsion): then ``car_for_numbers`` gives its car from base's."""
+    return _without_numbers(base) == _without_numbers(vehicle)
+
+
+def car_for_numbers(base: BuiltCar, vehicle: Vehicle) -> BuiltCar:
+    """The car of ``vehicle`` from ``base`` (built by ``build_car``) without rendering or
+    compiling: a copy of base's compiled model with the vehicle's springs (rate and the reference
+    that holds the static spring force), dampers and twist-beam torsion written into its arrays
+    (each suspension's ``write_numbers``), the kinematics' wheel rates and damping, and the
+    vehicle report from them. The static pose, the spring forces, the static tyre loads and the
+    hub heights are base's: the geometry stage (``_geometry_stage``) does not depend on the
+    springs and dampers, and the beam carries no torsion at the symmetric static pose. Equal to
+    ``build_car(vehicle, ...)``: every array of the model the same, bit for bit, for springs
+    and dampers (tests); a changed beam differs only by the rounding of the settled pose that
+    build_car computes again for it. The MJCF text is rendered on first use (``BuiltCar.xml``).
+
+    Raises ValueError where the vehicles differ in more than those numbers (``numbers_only``).
+    """
+    if not numbers_only(base.vehicle, vehicle):
+        raise ValueError("car_for_numbers: the vehicles differ in more than springs, dampers and the twist beam")
+    t0 = time.perf_counter()
+    m = copy.copy(base.model)
+    for axle, corners in AXLE_CORNERS.items():
+        suspension_of(vehicle, axle).write_numbers(m, vehicle, axle, corners, base.preload)
+    m_follow, d_follow = base.statics
+    if m_follow is base.model:  # tendon tyres: the model gives the statics itself
+        m_follow = m
+    else:
+        m_follow = copy.copy(m_follow)
+        for axle, corners in AXLE_CORNERS.items():
+            suspension_of(vehicle, axle).write_numbers(m_follow, vehicle, axle, corners, base.preload)
+    d_eq = mujoco.MjData(m_follow)
+    d_eq.qpos[:], d_eq.ctrl[:] = d_follow.qpos, d_follow.ctrl
+    mujoco.mj_forward(m_follow, d_eq)
+    # base's geometry stage (cached): its kinematics with the vehicle's springs and dampers
+    geo = _geometry_stage(_canonical(base.vehicle).model_dump_json(), float(base.timestep_s))
+    kin = _design_kinematics(vehicle, geo)
+    render_args = dict(base.render_args)
+    source = functools.partial(_render_built, vehicle, base.preload, base.timestep_s, base.tyres, render_args)
+    car = BuiltCar(vehicle, source, m, base.timestep_s, base.tyres, kin, base.preload, base.qpos_eq.copy(),
+                   static_loads_n=dict(base.static_loads_n), wheel_rel_z0=dict(base.wheel_rel_z0),
+                   render_args=render_args, statics=(m_follow, d_eq))
+    car.info = vehicle_report(vehicle, kin, base.preload, m_follow, d_eq)
+    car.build_time_s = time.perf_counter() - t0
+    return car
+
+
+def _render_built(vehicle: Vehicle, preload: Preload, timestep_s: float, tyres: str, render_args: dict) -> str:
+    """The MJCF text ``build_car`` renders for a car (its own tyres, contact and road)."""
+    return render(vehicle, preload, timestep_s=timestep_s, tyres=tyres, **render_args)
 
 
 def _map_qpos(src: mujoco.MjModel, qpos: np.ndarray, dst: mujoco.MjModel) -> np.ndarray:

@@ -8,6 +8,7 @@ objective and a violated constraint, so the optimisation goes on.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import time
@@ -17,7 +18,7 @@ import numpy as np
 from pymoo.core.problem import Problem
 
 from ridesim.errors import InputError
-from ridesim.model.build import build_car
+from ridesim.model.build import BuiltCar, build_car, car_for_numbers, numbers_only
 from ridesim.names import CONSTRAINT_NAMES, DESIGN_VARIABLES, OBJECTIVE_NAMES, STUDY_VARIABLES
 from ridesim.optimize.store import Evaluation
 from ridesim.params import Vehicle, apply_scale, validate
@@ -25,6 +26,7 @@ from ridesim.sim.config import SimConfig
 from ridesim.sim.plan import plan_run
 from ridesim.sim.simulate import simulate
 from ridesim.summary import study_objectives, vehicle_record
+from ridesim.tyre import tyre_model
 from ridesim.version import __version__
 from roads.spec import RoadSpec
 
@@ -92,10 +94,38 @@ StudySpec = OptimisationSpec  # the old name, kept as an alias
 
 
 def warm_up(spec: OptimisationSpec) -> None:
-    """Fill a worker's caches (the road, the baseline car's geometry stage) before its first
-    designs; results do not depend on it (a cached build equals one from scratch)."""
+    """Fill a worker's caches (the road, the baseline car that every design's car is written
+    from) before its first designs; results do not depend on it (a cached build equals one
+    from scratch)."""
     spec.road.build()
-    build_car(spec.vehicle, timestep_s=spec.config.timestep_s)
+    if base_car(spec) is None:
+        build_car(spec.vehicle, timestep_s=spec.config.timestep_s)
+
+
+def base_car(spec: OptimisationSpec) -> BuiltCar | None:
+    """The spec's baseline car, built once per process (cached), from which each design's car is
+    written (ridesim.model.build.car_for_numbers: no render, no compile); None where the tyre
+    model's coupling builds its own car (contact)."""
+    model = tyre_model(spec.config.tyre_model)
+    if not model.enveloping.road_following:
+        return None
+    return _base_car(spec.vehicle.model_dump_json(), float(spec.config.timestep_s), model.structure.name)
+
+
+@functools.lru_cache(maxsize=4)
+def _base_car(vehicle_json: str, timestep_s: float, tyres: str) -> BuiltCar:
+    return build_car(Vehicle.model_validate_json(vehicle_json), timestep_s=timestep_s, tyres=tyres)
+
+
+def design_car(spec: OptimisationSpec, vehicle: Vehicle) -> BuiltCar | None:
+    """The car of one design's vehicle: the baseline car with the design's numbers written into
+    its arrays where the design changes numbers only (springs, dampers: bit for bit the car
+    ``build_car`` gives; the twist beam: to its settled pose's rounding), else None (simulate
+    builds it: a tyre stiffness moves the wheel centres, a structural change)."""
+    base = base_car(spec)
+    if base is None or not numbers_only(base.vehicle, vehicle):
+        return None
+    return car_for_numbers(base, vehicle)
 
 
 def evaluate_designs(spec: OptimisationSpec, xs: list[list[float]]) -> list[Evaluation]:
@@ -107,7 +137,7 @@ def evaluate_designs(spec: OptimisationSpec, xs: list[list[float]]) -> list[Eval
         key = spec.design_key(x)
         try:
             vehicle = spec.vehicle_for(x)
-            result = simulate(vehicle, road, spec.config)
+            result = simulate(vehicle, road, spec.config, car=design_car(spec, vehicle))
             objectives, constraints = study_objectives(result, vehicle, spec.config)
         except Exception as exc:  # a design that cannot even be built is a failed evaluation
             out.append(Evaluation(key, list(map(float, x)), False, f"{type(exc).__name__}: {exc}", {}, {},

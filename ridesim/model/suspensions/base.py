@@ -47,6 +47,25 @@ class Element:
             return float(qvel[int(m.joint(self.name(corner)).dofadr[0])])
         return float(d.ten_velocity[m.tendon(self.name(corner)).id])
 
+    def write_spring(self, m: mujoco.MjModel, corner: str, rate: float, free_length: float) -> None:
+        """Write a linear spring's rate and its reference (a joint's springref, a tendon's
+        springlength) into a compiled model, as the template's ``stiffness`` and reference do."""
+        if self.kind == "joint":
+            j = m.joint(self.name(corner))
+            m.jnt_stiffness[j.id] = rate
+            m.qpos_spring[j.qposadr[0]] = free_length
+        else:
+            t = m.tendon(self.name(corner)).id
+            m.tendon_stiffness[t] = rate
+            m.tendon_lengthspring[t] = free_length  # one springlength: both ends of the dead band
+
+    def write_damping(self, m: mujoco.MjModel, corner: str, damping: float) -> None:
+        """Write a linear damper's coefficient into a compiled model (the template's ``damping``)."""
+        if self.kind == "joint":
+            m.dof_damping[m.joint(self.name(corner)).dofadr[0]] = damping
+        else:
+            m.tendon_damping[m.tendon(self.name(corner)).id] = damping
+
     def spring_force(self, m: mujoco.MjModel, d: mujoco.MjData, corner: str) -> float:
         """Spring force (+ compression) = stiffness * (reference length - length)."""
         if self.kind == "joint":
@@ -88,6 +107,18 @@ class Suspension:
         """Extra entries of this axle in vehicle.json; ``antiroll_rate_n_per_m`` is read by the
         linear model (an equivalent spring between the two wheel centres)."""
         return {"antiroll_rate_n_per_m": 0.0}
+
+    def write_numbers(self, m: mujoco.MjModel, vehicle, axle: str, corners, preload) -> None:
+        """Write the axle's design numbers (spring rate and its reference, damper) into a model
+        compiled from this template with other numbers: what ``corner_context`` and
+        ``axle_context`` put into the template's numeric attributes and nothing else changes.
+        The static spring lengths must be known (``preload.spring_length_eq``, after the build's
+        geometry stage), so no corner's design length is needed."""
+        params = vehicle.axle(axle)
+        for corner in corners:
+            rate = params.spring_rate_n_per_m
+            self.spring.write_spring(m, corner, rate, self.spring_free_length(preload, corner, float("nan"), rate))
+            self.damper.write_damping(m, corner, params.damper_n_s_per_m)
 
     def spring_free_length(self, preload, corner: str, design_length: float, rate: float) -> float:
         """Unloaded spring length (or joint reference) that holds the static spring force."""

@@ -63,6 +63,11 @@ class TwistBeam(Suspension):
         return super().axle_context(vehicle, axle, corners) | {
             "beam": {"name": TWIST_BEAM, "stiffness": vehicle.axle(axle).twist_beam_torsion_n_m_per_rad}}
 
+    def write_numbers(self, m, vehicle, axle, corners, preload) -> None:
+        """The corners' springs and dampers, and the beam's torsion stiffness."""
+        super().write_numbers(m, vehicle, axle, corners, preload)
+        m.tendon_stiffness[m.tendon(TWIST_BEAM).id] = vehicle.axle(axle).twist_beam_torsion_n_m_per_rad
+
     def axle_report(self, vehicle, axle, kinematics) -> dict:
         """The beam's equivalent anti-roll rate between the wheel centres."""
         g = abs(kinematics.arm_angle_per_m)

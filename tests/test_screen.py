@@ -219,3 +219,20 @@ def test_ill_conditioned_designs_fall_back_to_the_direct_recursion(spec, screen,
     out, bad = screen._modal_records(xs)
     assert bad.all()
     np.testing.assert_allclose(screen.evaluate(xs).objectives, ref, rtol=1e-9)
+
+
+def test_longest_run_of_lift_off():
+    from ridesim.optimize.screen import _longest_run
+
+    rng = np.random.default_rng(4)
+    flags = rng.random((5, 4, 50)) < 0.6
+    flags[0, 0] = False  # never
+    flags[0, 1] = True  # always
+    flags[1, 2, -1], flags[1, 3, :] = True, False  # a run at the end of a row, then an empty row
+    want = np.zeros(flags.shape[:-1], dtype=int)
+    for idx in np.ndindex(*flags.shape[:-1]):
+        run = 0
+        for f in flags[idx]:
+            run = run + 1 if f else 0
+            want[idx] = max(want[idx], run)
+    np.testing.assert_array_equal(_longest_run(flags), want)

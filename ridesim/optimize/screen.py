@@ -434,13 +434,17 @@ def _deltas(a_w: np.ndarray, fs_hz: float, windows_s, timing, t0_s: float) -> li
 
 def _longest_run(flags: np.ndarray) -> np.ndarray:
     """Longest run of True along the last axis, in samples, per row (the other axes): from the
-    runs' starts and ends (np.diff of the flags), not a pass per sample."""
-    rows = flags.reshape(-1, flags.shape[-1])
-    edges = np.diff(np.pad(rows.view(np.int8), ((0, 0), (1, 1))), axis=1)  # +1 at a start, -1 after an end
-    start_row, start = np.nonzero(edges == 1)
-    end = np.nonzero(edges == -1)[1]  # the same rows, in the same order
-    out = np.zeros(rows.shape[0], dtype=np.int64)
-    np.maximum.at(out, start_row, end - start)
+    indices of the True samples (few: a tyre off the road), not a pass per sample."""
+    n = flags.shape[-1]
+    out = np.zeros(flags.size // max(n, 1), dtype=np.int64)
+    at = np.flatnonzero(flags)  # row-major: row * n + sample
+    if at.size:
+        row = at // n
+        # a run ends where the next True sample is not the next sample of the same row
+        ends = np.flatnonzero((np.diff(at) != 1) | (np.diff(row) != 0))
+        starts = np.concatenate([[0], ends + 1])
+        ends = np.concatenate([ends, [at.size - 1]])
+        np.maximum.at(out, row[starts], ends - starts + 1)
     return out.reshape(flags.shape[:-1])
 
 

@@ -176,14 +176,17 @@ class Law:
 
     @classmethod
     def of(cls, tyre) -> Law:
+        """The law of a tyre, tabulated to 50 mm beyond bottoming."""
         top = tyre.bottoming_depth_m + 0.05 if tyre.has_rim else LAW_RANGE_M
         d = np.linspace(0.0, top, 4001)
         return cls(d, np.asarray(tyre.force_n(d), dtype=float))
 
     def force(self, deflection):
+        """The law's force (N) at deflections (m); NaN beyond the table."""
         return np.interp(np.maximum(deflection, 0.0), self.deflection_m, self.force_n, right=np.nan)
 
     def deflection(self, force):
+        """The deflection (m) that carries each force (0 for no force)."""
         return np.interp(np.maximum(force, 0.0), self.force_n, self.deflection_m)
 
 

@@ -82,6 +82,8 @@ def simulate(vehicle, road, cfg, car=None, passes: int | None = None, variant: s
 
     def roll(state, rows, warm):
         st, sd = rollout.rollout(m, d, state[None], control[None, rows], control_spec=spec, initial_warmstart=warm)
+        if time.perf_counter() - t0 > setup.cfg.max_wall_s:
+            raise _OutOfTime
         return st[0], sd[0], d.qacc_warmstart.copy()[None]
 
     last = {}
@@ -107,41 +109,50 @@ def simulate(vehicle, road, cfg, car=None, passes: int | None = None, variant: s
             residual, peak = max(residual, r), max(peak, p)
         return Pass(residual, peak, None), paths
 
-    head_state, head_sd, head_warm = roll(setup.state0, slice(0, i0), None)
-    relaxation, done, previous = RELAXATION, [], None
-    for _ in range(MAX_PASSES if passes is None else passes):
-        _, sd, _ = roll(head_state[-1], slice(i0, i1), head_warm)
-        if not np.isfinite(sd).all():
-            break  # diverged: the finished run reports it
-        step, paths = measure(sd)
-        done.append(step)
-        if passes is None and step.force_residual <= FORCE_TOLERANCE:
-            result = finish()
+    try:
+        head_state, head_sd, head_warm = roll(setup.state0, slice(0, i0), None)
+        relaxation, done, previous = RELAXATION, [], None
+        for _ in range(MAX_PASSES if passes is None else passes):
+            _, sd, _ = roll(head_state[-1], slice(i0, i1), head_warm)
+            if not np.isfinite(sd).all():
+                break  # diverged: the finished run reports it
+            step, paths = measure(sd)
+            done.append(step)
+            if passes is None and step.force_residual <= FORCE_TOLERANCE:
+                result = finish()
+                step.f1 = first_objective(result, vehicle, setup.cfg)
+                if not result.ok or step.f1 is None or (
+                        previous is not None and abs(step.f1 - previous) <= F1_TOLERANCE * abs(previous)):
+                    result.tyre_passes = [vars(p) for p in done]
+                    return result
+                previous = step.f1
+            if len(done) > 1 and step.force_residual > done[-2].force_residual:
+                relaxation = max(relaxation / 2, 0.125)  # the step overshot: the path answered too strongly
+            w = {c: update(fmap, law, trk[c], w[c], *paths[c], relaxation, fore_aft)[0] for c in CORNERS}
+            control[i0:i1] = prep.controls_for(t[i0:i1], {c: tuple(a[i0:i1] for a in w[c]) for c in CORNERS})
+        else:
+            if passes is None:
+                out = failure(f"the ringmap tyre did not converge in {MAX_PASSES} passes (force residual "
+                              f"{100 * done[-1].force_residual:.1f} % of the peak, tolerance "
+                              f"{100 * FORCE_TOLERANCE:.0f} %)", fs=setup.cfg.output_rate_hz,
+                              wall=time.perf_counter() - t0, placement=setup.placement, car=prep.car, steps=t.size)
+                out.tyre_passes = [vars(p) for p in done]
+                return out
+        result = finish()
+        if result.ok:  # what the last road gives along the run's own path
+            step, _ = measure(last["sd"])
             step.f1 = first_objective(result, vehicle, setup.cfg)
-            if not result.ok or step.f1 is None or (
-                    previous is not None and abs(step.f1 - previous) <= F1_TOLERANCE * abs(previous)):
-                result.tyre_passes = [vars(p) for p in done]
-                return result
-            previous = step.f1
-        if len(done) > 1 and step.force_residual > done[-2].force_residual:
-            relaxation = max(relaxation / 2, 0.125)  # the step overshot: the path answered too strongly
-        w = {c: update(fmap, law, trk[c], w[c], *paths[c], relaxation, fore_aft)[0] for c in CORNERS}
-        control[i0:i1] = prep.controls_for(t[i0:i1], {c: tuple(a[i0:i1] for a in w[c]) for c in CORNERS})
-    else:
-        if passes is None:
-            out = failure(f"the ringmap tyre did not converge in {MAX_PASSES} passes (force residual "
-                          f"{100 * done[-1].force_residual:.1f} % of the peak, tolerance "
-                          f"{100 * FORCE_TOLERANCE:.0f} %)", fs=setup.cfg.output_rate_hz,
-                          wall=time.perf_counter() - t0, placement=setup.placement, car=prep.car, steps=t.size)
-            out.tyre_passes = [vars(p) for p in done]
-            return out
-    result = finish()
-    if result.ok:  # what the last road gives along the run's own path
-        step, _ = measure(last["sd"])
-        step.f1 = first_objective(result, vehicle, setup.cfg)
-        done.append(step)
-    result.tyre_passes = [vars(p) for p in done]
-    return result
+            done.append(step)
+        result.tyre_passes = [vars(p) for p in done]
+        return result
+    except _OutOfTime:
+        return failure(f"exceeded the wall-time limit max_wall_s = {setup.cfg.max_wall_s} s in the tyre's passes",
+                       fs=setup.cfg.output_rate_hz, wall=time.perf_counter() - t0, placement=setup.placement,
+                       car=prep.car, steps=t.size)
+
+
+class _OutOfTime(Exception):
+    """A pass ran past the run's wall-time limit (SimConfig.max_wall_s)."""
 
 
 def road_profiles(vehicle, road, cfg) -> tuple[dict, dict]:

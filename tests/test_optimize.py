@@ -105,9 +105,11 @@ def test_kill_mid_generation_and_resume(local_run, tmp_path):
 
 def test_failures_penalised_and_infeasible_region_avoided(tmp_path):
     # a rear limit travel of 40 mm (std <= 13.3 mm) makes soft, under-damped rears infeasible,
-    # and a 0.125 s lift-off limit makes stiff-damped rears fail outright (the wheel is kicked off)
+    # and a 0.125 s lift-off limit makes stiff-damped rears fail outright (the wheel is kicked off);
+    # on the cam's harsher input, where the rear's time in the air varies with the design (the
+    # default ring map's 0.064-0.074 s barely does)
     vehicle = load_vehicle("baseline", ["rear.limit_travel_m=0.04"])
-    spec = OptimisationSpec(vehicle, config=SimConfig(speed_kmh=30.0, max_airborne_s=0.125))
+    spec = OptimisationSpec(vehicle, config=SimConfig(speed_kmh=30.0, max_airborne_s=0.125, tyre_model="cam"))
     summary = run_optimization(spec, Settings(pop=10, gens=3, seed=3, workers=2), tmp_path, progress=False)
     from ridesim.optimize.store import EvalStore
 

@@ -104,19 +104,22 @@ def _compare(x, table, dyno) -> dict:
             "error": err.tolist(), "max_error": worst, "within_tolerance": worst <= TOLERANCE}
 
 
+def _element_terms(m: mujoco.MjModel, element, corner: str, prefix: str):
+    """A joint or tendon element of one corner: (is_joint, its id, its clamped actuator terms)."""
+    name = element.name(corner)
+    if element.kind == "joint":
+        j = m.joint(name)
+        return True, j.id, _actuators_on(m, mujoco.mjtTrn.mjTRN_JOINT, j.id, corner_part(corner, prefix))
+    t = m.tendon(name)
+    return False, t.id, _actuators_on(m, mujoco.mjtTrn.mjTRN_TENDON, t.id, corner_part(corner, prefix))
+
+
 def _damper(car, axle: str, corner: str) -> tuple[dict, dict]:
     """Sinusoidal strokes of the damper: force-velocity points and loops."""
     m, params = car.model, car.vehicle.axle(axle)
     element = suspension_of(car.vehicle, axle).damper
-    name = element.name(corner)
-    if element.kind == "joint":
-        j = m.joint(name)
-        passive = {"damping": float(m.dof_damping[j.dofadr[0]])}
-        acts = _actuators_on(m, mujoco.mjtTrn.mjTRN_JOINT, j.id, corner_part(corner, "damper_"))
-    else:
-        t = m.tendon(name)
-        passive = {"damping": float(m.tendon_damping[t.id])}
-        acts = _actuators_on(m, mujoco.mjtTrn.mjTRN_TENDON, t.id, corner_part(corner, "damper_"))
+    joint, i, acts = _element_terms(m, element, corner, "damper_")
+    passive = {"damping": float(m.dof_damping[m.jnt_dofadr[i]] if joint else m.tendon_damping[i])}
     dyno = Dyno(_element_xml(element.kind, "slide", passive, acts))
     table = params.table_damper
     table_v = sorted({p[0] for b in (table.bump, table.rebound) for p in b if p[0] > 0}) if table else []
@@ -153,17 +156,13 @@ def _spring(car, axle: str, corner: str) -> tuple[dict, dict]:
     """Quasi-static stroke of the spring from its free length."""
     m, params = car.model, car.vehicle.axle(axle)
     element = suspension_of(car.vehicle, axle).spring
-    name = element.name(corner)
-    if element.kind == "joint":
-        j = m.joint(name)
-        free = float(m.qpos_spring[j.qposadr[0]])
-        passive = {"stiffness": float(m.jnt_stiffness[j.id]), "springref": free}
-        acts = _actuators_on(m, mujoco.mjtTrn.mjTRN_JOINT, j.id, corner_part(corner, "spring_"))
+    joint, i, acts = _element_terms(m, element, corner, "spring_")
+    if joint:
+        free = float(m.qpos_spring[m.jnt_qposadr[i]])
+        passive = {"stiffness": float(m.jnt_stiffness[i]), "springref": free}
     else:
-        t = m.tendon(name)
-        free = float(m.tendon_lengthspring[t.id][0])
-        passive = {"stiffness": float(m.tendon_stiffness[t.id]), "springlength": free}
-        acts = _actuators_on(m, mujoco.mjtTrn.mjTRN_TENDON, t.id, corner_part(corner, "spring_"))
+        free = float(m.tendon_lengthspring[i][0])
+        passive = {"stiffness": float(m.tendon_stiffness[i]), "springlength": free}
     dyno = Dyno(_element_xml(element.kind, "slide", passive, acts))
     static = car.preload.spring_force_n[corner]
     curve = params.spring

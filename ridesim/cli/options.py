@@ -19,19 +19,21 @@ from ridesim.errors import InputError
 
 @dataclass(frozen=True)
 class VehicleOptions:
-    """--vehicle, --set, --scale, --tyre: which car."""
+    """--vehicle, --set, --scale, --tyre, --suspension-model: which car, in which model tier."""
 
     vehicle: str = "baseline"
     set_: list[str] | None = None
     scale: list[str] | None = None
     tyre: Path | None = None
+    suspension_model: str | None = None
 
     def load(self):
         """The validated vehicle (InputError names a bad field)."""
-        from ridesim.params import load_vehicle, parse_scale
+        from ridesim.params import load_vehicle, parse_scale, with_suspension_model
 
-        return load_vehicle(self.vehicle, self.set_ or [], parse_scale(self.scale),
-                            tyre_file=str(self.tyre) if self.tyre else None)
+        vehicle = load_vehicle(self.vehicle, self.set_ or [], parse_scale(self.scale),
+                               tyre_file=str(self.tyre) if self.tyre else None)
+        return vehicle if self.suspension_model is None else with_suspension_model(vehicle, self.suspension_model)
 
 
 @dataclass(frozen=True)
@@ -107,6 +109,9 @@ VEHICLE = Group(VehicleOptions, {
     "set_": (list[str] | None, Option(None, "--set", help="override KEY=VALUE (dotted key), repeatable")),
     "scale": (list[str] | None, Option(None, "--scale", help="design factors NAME=F[,NAME=F]")),
     "tyre": (Path | None, Option(None, "--tyre", help="MF-Tyre/MF-Swift property file (.tir) for the tyre's values")),
+    "suspension_model": (str | None, Option(None, "--suspension-model",
+                                            help="linkage (every link, the reference; default) or reduced (one "
+                                                 "hinge per corner on the linkage's laws)")),
 })
 ROAD = Group(RoadOptions, {
     "course": (str, Option("bump", "--course", help="bump (the study's), random or flat")),

@@ -11,8 +11,10 @@ from ridesim.params.load import (
     preset_path,
     validate,
     vehicle_from_dict,
+    with_suspension_model,
 )
 from ridesim.params.schema import GRAVITY, Vehicle
 
 __all__ = ["GRAVITY", "SCALE_RANGE", "Vehicle", "apply_overrides", "apply_scale", "list_presets", "load_raw",
-           "load_vehicle", "parse_scale", "preset_path", "validate", "vehicle_from_dict"]
+           "load_vehicle", "parse_scale", "preset_path", "validate", "vehicle_from_dict",
+           "with_suspension_model"]

@@ -370,6 +370,12 @@ def load_vehicle(
     return validate(raw, source=vehicle)
 
 
+def with_suspension_model(vehicle: Vehicle, tier: str) -> Vehicle:
+    """The vehicle in another suspension model tier (``linkage`` or ``reduced``; InputError names
+    the field and the allowed values)."""
+    return validate({**vehicle.model_dump(mode="json"), "suspension_model": tier}, source="--suspension-model")
+
+
 def vehicle_from_dict(data: dict[str, Any]) -> Vehicle:
     """Rebuild a vehicle from the resolved dict stored in vehicle.json / summary.json."""
     if not isinstance(data, dict):

@@ -409,6 +409,19 @@ class Vehicle(_Model):
     front: FRONT_SUSPENSIONS
     rear: REAR_SUSPENSIONS
     points: Points
+    # the suspension's model tier: "linkage" (every link a body, loops closed by equalities: the
+    # reference) or "reduced" (one hinge per corner on the linkage's own path, installation
+    # ratios and unsprung masses, no constraint rows: ridesim.model.reduced, docs/vehicles.md)
+    suspension_model: Literal["linkage", "reduced"] = "linkage"
+
+    @model_serializer(mode="wrap")
+    def _linkage_left_out(self, handler):
+        """The default tier is left out of the dump, so a linkage car dumps (and hashes:
+        summary.config_key, the optimiser's store keys) as before the tier existed."""
+        data = handler(self)
+        if isinstance(data, dict) and data.get("suspension_model") == "linkage":
+            del data["suspension_model"]
+        return data
 
     @model_validator(mode="before")
     @classmethod

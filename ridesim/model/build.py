@@ -22,11 +22,13 @@ import mujoco
 import numpy as np
 
 from ridesim.errors import InputError, RunFailed
-from ridesim.model.elements import damper_tangent_n_s_per_m, spring_tangent_n_per_m
+from ridesim.model.elements import damper_tangent_n_s_per_m, rigid_limits, spring_tangent_n_per_m
 from ridesim.model.kinematics import CornerKinematics, arm_dof, corner_kinematics
 from ridesim.model.mjcf import Preload, render
+from ridesim.model.reduced import TRAVEL_MARGIN_M, CornerLaws, fit_corner, sample_linkage
 from ridesim.model.report import static_tyre_loads, vehicle_report
 from ridesim.model.suspensions import suspension_of
+from ridesim.model.suspensions.base import hardpoints_in_world, wheel_context
 from ridesim.names import AXLE_CORNERS, BODY_JOINTS, CORNER_AXLE, CORNERS, DRIVE, WHEEL_REL, corner_part
 from ridesim.params import GRAVITY, Vehicle
 from ridesim.params.schema import ELEMENT_KEYS
@@ -70,7 +72,7 @@ def compile_xml(xml: str) -> mujoco.MjModel:
         raise InputError(f"model does not compile: {exc}") from None
 
 
-def _analytic_preload(vehicle: Vehicle, kin: dict[str, CornerKinematics] | None) -> Preload:
+def _analytic_preload(vehicle: Vehicle, kin: dict[str, CornerKinematics] | None, laws: dict) -> Preload:
     forces, ratios, gains = {}, {}, {}
     for corner in CORNERS:
         axle = CORNER_AXLE[corner]
@@ -83,7 +85,7 @@ def _analytic_preload(vehicle: Vehicle, kin: dict[str, CornerKinematics] | None)
         # virtual work along the corner's motion: F_spring * ratio = F_tyre - g * sum m_i dz_i
         forces[corner] = (load - GRAVITY * m_w) / ratio
         ratios[corner] = ratio
-    return Preload(forces, ratios, gains)
+    return Preload(forces, ratios, gains, laws=laws)
 
 
 def flat_road_ctrl(m: mujoco.MjModel, vehicle: Vehicle, speed_mps: float = 0.0,
@@ -140,7 +142,7 @@ def _corrected_preload(m, d, vehicle: Vehicle, preload: Preload) -> Preload:
         design = spring.length(m, d0, corner) if design is None else design
         extra_compression = design - spring.length(m, d, corner)
         forces[corner] += k * extra_compression
-    return Preload(forces, preload.spring_ratio, preload.arm_angle_per_m)  # design positions
+    return Preload(forces, preload.spring_ratio, preload.arm_angle_per_m, laws=preload.laws)  # design positions
 
 
 CANONICAL_SPRING_N_PER_M = 2.0e4  # springs and dampers used for the geometry stage
@@ -178,8 +180,9 @@ def _geometry_stage(canonical_json: str, timestep_s: float) -> Geometry:
     """
     vehicle = Vehicle.model_validate_json(canonical_json)
     kw = dict(timestep_s=timestep_s)
-    m0 = compile_xml(render(vehicle, _analytic_preload(vehicle, None), **kw))
-    preload = _analytic_preload(vehicle, corner_kinematics(m0, vehicle))
+    laws = _reduced_laws(vehicle, timestep_s) if vehicle.suspension_model == "reduced" else {}
+    m0 = compile_xml(render(vehicle, _analytic_preload(vehicle, None, laws), **kw))
+    preload = _analytic_preload(vehicle, corner_kinematics(m0, vehicle), laws)
     m1 = compile_xml(render(vehicle, preload, **kw))
     preload = _corrected_preload(m1, settle(m1, vehicle), vehicle, preload)
     m2 = compile_xml(render(vehicle, preload, **kw))
@@ -190,8 +193,31 @@ def _geometry_stage(canonical_json: str, timestep_s: float) -> Geometry:
         spring = suspension_of(vehicle, CORNER_AXLE[c]).spring
         len_eq[c] = spring.length(m2, d_eq, c)
         forces[c] = spring.spring_force(m2, d_eq, c)
-    preload = Preload(forces, preload.spring_ratio, preload.arm_angle_per_m, len_eq)
+    preload = Preload(forces, preload.spring_ratio, preload.arm_angle_per_m, len_eq, laws)
     return Geometry(kin, preload, d_eq.qpos.copy())
+
+
+def _reduced_laws(vehicle: Vehicle, timestep_s: float) -> dict[str, CornerLaws]:
+    """The reduced corners' laws, fitted to the vehicle's own linkage (its geometry stage's
+    model at the design pose), sampled over the travel to the rigid limits and a margin."""
+    linkage = vehicle.model_copy(update={"suspension_model": "linkage"})
+    m = _geometry_model(linkage, timestep_s)
+    wc = linkage.wheel_centres()
+    laws = {}
+    for corner in CORNERS:
+        axle = CORNER_AXLE[corner]
+        reduced = suspension_of(vehicle, axle)
+        if reduced.model != "reduced":
+            continue
+        params = vehicle.axle(axle)
+        jounce, rebound = rigid_limits(params)
+        samples = sample_linkage(m, linkage, corner, jounce + TRAVEL_MARGIN_M, rebound + TRAVEL_MARGIN_M)
+        points = hardpoints_in_world(params.hardpoints, wc[corner], corner)
+        wheel = wheel_context(vehicle, params.wheel_mass_share * vehicle.unsprung.corner_mass_kg(axle))
+        laws[corner] = fit_corner(samples, tuple(points[p] for p in reduced.linkage.spring_mounts),
+                                  tuple(points[p] for p in reduced.linkage.damper_mounts), wheel["wheel_mass"],
+                                  wheel["wheel_inertia"][0], (rebound, jounce))
+    return laws
 
 
 def build_car(
@@ -238,6 +264,8 @@ def build_car(
     car.wheel_rel_z0 = {c: float(d_eq.sensordata[m_follow.sensor(corner_part(c, WHEEL_REL)).adr[0] + 2])
                         for c in CORNERS}
     car.info = vehicle_report(vehicle, car.kinematics, car.preload, m_follow, d_eq)
+    if geo.preload.laws:  # the reduced corners: how far each is from its linkage over the travel
+        car.info["reduced_path_error"] = {c: laws.path_error for c, laws in geo.preload.laws.items()}
     car.build_time_s = time.perf_counter() - t0
     return car
 
@@ -332,6 +360,8 @@ def car_for_numbers(base: BuiltCar, vehicle: Vehicle) -> BuiltCar:
                    static_loads_n=dict(base.static_loads_n), wheel_rel_z0=dict(base.wheel_rel_z0),
                    render_args=render_args, statics=(m_follow, d_eq))
     car.info = vehicle_report(vehicle, kin, base.preload, m_follow, d_eq)
+    if "reduced_path_error" in base.info:
+        car.info["reduced_path_error"] = base.info["reduced_path_error"]
     car.build_time_s = time.perf_counter() - t0
     return car
 

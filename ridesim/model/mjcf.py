@@ -33,6 +33,9 @@ class Preload:
     # spring length (a joint spring: its coordinate) at which spring_force_n acts, at static
     # equilibrium; the design length where absent
     spring_length_eq: dict[str, float] = field(default_factory=dict)
+    # per corner, the reduced corner's laws fitted to the linkage (ridesim.model.reduced.CornerLaws);
+    # empty for a linkage car
+    laws: dict = field(default_factory=dict)
 
 
 ROAD_GROUP = 2  # geom group of the visual road's fields (the car's visual geoms are group 1)

@@ -85,6 +85,11 @@ class Suspension:
     parts: tuple[str, ...] = ()  # every named part of the template (bodies, joints, sites, tendons)
     spring: Element = Element("joint", "")
     damper: Element = Element("joint", "")
+    # hardpoints of the spring's and the damper's (upper on the body, lower on the moving side):
+    # the reduced corner's tendons start from them (ridesim.model.reduced)
+    spring_mounts: tuple[str, str] = ("spring_upper", "spring_lower")
+    damper_mounts: tuple[str, str] = ("damper_upper", "damper_lower")
+    model = "linkage"  # the model tier (ridesim.params.schema.Vehicle.suspension_model)
 
     @property
     def arm(self) -> str:

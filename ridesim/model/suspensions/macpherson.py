@@ -31,6 +31,7 @@ class MacPherson(Suspension):
              "tie_rod_outer", "top_mount", "top_mount_body", "top_mount_slide", "recession")
     spring = Element("joint", "strut")
     damper = Element("joint", "strut")
+    spring_mounts = damper_mounts = ("strut_top", "strut_lower")
 
     def corner_context(self, vehicle, axle, corner, wc, cog, preload, contact) -> dict:
         """Template context of one MacPherson corner."""

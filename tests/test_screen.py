@@ -237,3 +237,29 @@ def test_longest_run_of_lift_off():
             run = run + 1 if f else 0
             want[idx] = max(want[idx], run)
     np.testing.assert_array_equal(_longest_run(flags), want)
+
+
+def test_wk_partial_fractions_are_the_filter(screen):
+    # the folded Wk filter (its poles and residues from the sections) has sosfilt's impulse response
+    from scipy import signal
+
+    from ridesim.optimize.screen import _sos_at
+
+    impulse = np.zeros(400)
+    impulse[0] = 1.0
+    want = signal.sosfilt(screen.wk_sos, impulse)
+    steps = np.arange(impulse.size)[:, None]
+    got = np.real((screen.wk_res * screen.wk_poles**steps).sum(axis=1))
+    got[0] += np.real(_sos_at(screen.wk_sos, 0.0) - screen.wk_res.sum())  # the direct term
+    assert np.abs(got - want).max() < 1e-13 * np.abs(want).max()
+
+
+def test_modes_near_a_wk_pole_fall_back_to_the_direct_recursion(spec, screen, monkeypatch):
+    from ridesim.optimize import screen as screen_module
+
+    xs = np.random.default_rng(13).uniform(0.5, 2.0, (6, 4))
+    ref = screen.evaluate(xs).objectives
+    monkeypatch.setattr(screen_module, "WK_POLE_GAP", 10.0)  # every mode "at" a pole
+    out, bad = screen._modal_records(xs)
+    assert bad.all()
+    np.testing.assert_allclose(screen.evaluate(xs).objectives, ref, rtol=1e-9)

@@ -19,7 +19,9 @@ zero-order-hold discretisation per design, the road heights and rates held at ea
 midpoint, split into the symmetric and antisymmetric halves of a left/right-symmetric car, and
 run in each design's modal coordinates: one complex scalar recursion per mode, all the modes
 of all the designs of a chunk stepped together (ridesim.lti.modal_recursion), with the modal
-inputs and the outputs as matrix products and the Wk filter as scipy's sosfilt. The direct
+inputs and the outputs as matrix products; the Wk filter is folded into the modes in partial
+fractions (no filter pass over the histories), and the weighted accelerations are formed only
+where the DeltaRms windows reach. The direct
 recursion of the states (ridesim.lti.zoh and run_batch, ``recursion="direct"``) is kept as the
 reference (the two agree to 1e-13 relative in every objective, tests) and as the fallback for
 a design whose eigenvector matrix is ill-conditioned (timing of 10^5 designs: ``python
@@ -66,6 +68,9 @@ SCREEN_DT_S = 0.004  # linear model's time step (250 Hz, the Wk filter's lowest 
 # driven from the static state on the road this long before the run's first step: the start is
 # forgotten as in a multibody run's steady start (ridesim.sim.steady) or its static start's lead
 SCREEN_HISTORY_S = 0.5
+# a design with a mode this close to a pole of the discrete Wk filter (whose partial fractions
+# divide by the gap) goes to the direct recursion: at the gap, 1e-16 / 1e-6 of the outputs' rounding
+WK_POLE_GAP = 1e-6
 CHUNK = 512  # designs per vectorised recursion (its state history: n x 14 x CHUNK floats, ~80 MB)
 # variables the screen cannot take: a tyre stiffness changes the static deflection, hence the
 # enveloped road under the tyre and the run plan, design by design
@@ -186,12 +191,12 @@ class LinearScreen:
         self.ut, self.ut_mid = self.u @ ur, self.u_mid @ ur  # inputs in the recursion's coordinates
         self.ut_mid_c = self.ut_mid.astype(complex)  # the modal inputs' product is complex
         self.wk_sos = comfort.weighting_sos(self.fs, "Wk")
+        self._wk_fractions()
         self.point_rows = np.array([[1.0, base.points[pt][1], -base.points[pt][0]] for pt in POINTS])  # (4, 3)
-        # the outputs' direct part from the inputs (8, n), where no variable changes B or the tyre
+        # the tyre loads' direct part from the inputs (4, n), where no variable changes the tyre
         self.direct = None
-        if not (self.db.any() or self.dkt.any()):
-            acc = (self.point_rows @ tr[7:10] @ bt) @ self.ut.T
-            self.direct = np.vstack([acc, self.kt0[:, None] * self.u[:, :4].T + self.ct0[:, None] * self.u[:, 4:].T])
+        if not self.dkt.any():
+            self.direct = self.kt0[:, None] * self.u[:, :4].T + self.ct0[:, None] * self.u[:, 4:].T
         # body accelerations (heave, roll, pitch) are rows 7..9 of A x + B u in x = [q, q']; in the
         # recursion's coordinates xi (x = tr xi) that is (tr A~)[7:10] xi + (tr B~ ur^T)[7:10] u
         self.acc_rows = tr[7:10]
@@ -200,6 +205,34 @@ class LinearScreen:
         tmap[:, 0], tmap[:, 1], tmap[:, 2] = -1.0, -base.y, base.x
         tmap[:, 3:] = np.eye(4)
         self.maps = {"defl": tmap @ tr[:7], "wheel": tr[3:7], "wheel_rate": tr[10:14]}
+
+    def _wk_fractions(self) -> None:
+        """The Wk filter H(z) = D + sum_j r_j / (1 - p_j z^-1) (its poles from each second-order
+        section, the residues from the sections' product: no polynomial of degree 8) and the
+        signals that every design's weighted accelerations share (``_modal_records``): H of each
+        input, and per pole (one of each conjugate pair) its filter F_p of each modal input's
+        road signal and p^t (the start), as real columns over the whole record."""
+        sos = self.wk_sos
+        poles = np.concatenate([np.roots(sec[3:]) for sec in sos]).astype(complex)  # two per section
+        if not sos[:, 5].all() or np.unique(np.round(poles, 12)).size < poles.size:
+            raise ValueError("the Wk filter's partial fractions need distinct poles in second-order sections")
+        res = np.empty_like(poles)
+        for j, pj in enumerate(poles):  # r_j = ((1 - p_j / z) H(z)) at z = p_j
+            q, sec = 1.0 / pj, sos[j // 2]
+            res[j] = (np.polyval(sec[2::-1], q) / (1.0 - poles[j ^ 1] * q)
+                      * _sos_at(np.delete(sos, j // 2, axis=0), q))
+        # one pole of each conjugate pair (its partner's terms are the conjugates) and the real ones
+        kept = np.flatnonzero(poles.imag >= 0)
+        partner = np.array([np.argmin(np.abs(poles - np.conj(poles[j]))) if poles[j].imag > 0 else -1 for j in kept])
+        self.wk_poles, self.wk_res, self.wk_kept, self.wk_partner = poles, res, kept, partner
+        n = self.t.size
+        shifted = np.vstack([np.zeros((1, 8)), self.ut_mid[:-1]])  # x[0] = 0, x[s] = u_mid[s - 1]
+        fp = np.empty((n, self.wk_kept.size, 9), dtype=complex)  # F_p of each input, then p^t
+        for i, j in enumerate(self.wk_kept):
+            fp[:, i, :8] = signal.lfilter([1.0], [1.0, -poles[j]], shifted, axis=0)
+            fp[:, i, 8] = poles[j] ** np.arange(n)
+        hu = signal.sosfilt(sos, self.ut, axis=0)  # H of each input (the accelerations' direct part)
+        self.wk_regressors = np.hstack([hu, fp.real.reshape(n, -1), fp.imag.reshape(n, -1)])
 
     def evaluate(self, xs) -> ScreenResult:
         """Linear objectives, constraints and lift-off of designs ``xs`` (P x n_var factors)."""
@@ -228,21 +261,24 @@ class LinearScreen:
         xi0 = np.concatenate([q0, np.zeros_like(q0)], axis=1) @ self.tr  # (P, 14)
         return a, b, kt, xi0
 
-    def _records(self, xs: np.ndarray) -> dict[str, np.ndarray]:
+    def _records(self, xs: np.ndarray, window: tuple[int, int] | None = None) -> dict[str, np.ndarray]:
         """The recorded signals of designs ``xs``, designs first: ``a_w``, ``dyn``, ``defl``
-        (P, 4, n recorded; views of work arrays that the next call overwrites), in modal
+        (P, 4, n recorded; views of work arrays that the next call overwrites; ``a_w`` only over
+        the recorded samples ``window`` (first, end) where given), in modal
         coordinates (``_modal_records``), designs whose eigenbasis is ill-conditioned through the
         direct recursion (``_stepwise_records``; all of them with ``recursion="direct"``)."""
         xs = np.atleast_2d(np.asarray(xs, dtype=float))
+        window = window or (0, self.t.size - self.i0)
         if self.recursion == "direct":
-            return self._stepwise_records(xs)
-        out, bad = self._modal_records(xs)
+            return self._stepwise_records(xs, window)
+        out, bad = self._modal_records(xs, window)
         if bad.any():
-            for name, arr in self._stepwise_records(xs[bad]).items():
+            for name, arr in self._stepwise_records(xs[bad], window).items():
                 out[name][bad] = arr
         return out
 
-    def _modal_records(self, xs: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    def _modal_records(self, xs: np.ndarray, window: tuple[int, int] | None = None
+                       ) -> tuple[dict[str, np.ndarray], np.ndarray]:
         """The recursion of every design in its modal coordinates, batched over the designs.
 
         Per design and block of states (``_basis``): A = V L V^-1, so the exact zero-order-hold
@@ -250,10 +286,14 @@ class LinearScreen:
         one complex scalar recursion per mode (one of each conjugate pair, doubled in the
         outputs): a single elementwise multiply-add per time step over all the designs' modes
         (``modal_recursion``), in place in buffers kept between calls. The modal inputs and the
-        outputs (body accelerations, tyre loads, deflections: Re(C V eta) + D u) are one matrix
-        product per chunk or per design (BLAS); the Wk filter is scipy's compiled sosfilt.
+        outputs (tyre loads, deflections: Re(C V eta) + D u) are one matrix product per chunk or
+        per design (BLAS). The Wk-weighted accelerations come from the same modes: the filter's
+        gain at each mode's eigenvalue plus signals that every design shares (``_wk_fractions``),
+        over the recorded samples ``window`` only: no filter pass (scipy's sosfilt over every
+        design's four accelerations was a quarter of the screen's time).
         Returns the records and a mask of the designs whose eigenvector matrix is too
-        ill-conditioned for this (left to the direct recursion; their records are zeros here).
+        ill-conditioned for this, or that have a mode within WK_POLE_GAP of a pole of the Wk
+        filter (left to the direct recursion; their records are zeros here).
         """
         p = xs.shape[0]
         a, b, kt, xi0 = self._designs(xs)
@@ -286,29 +326,53 @@ class LinearScreen:
         g = np.zeros((8, p, k), dtype=complex)  # modal inputs from the recursion's inputs
         cm = np.empty((p, n_out, k), dtype=complex)  # outputs from eta (weights: conjugates)
         e_all = np.empty((p, k), dtype=complex)
+        w_all = np.empty((p, k))
         j = 0
         for sx, su, e, weight, vec, vinv, gb in modes:
             sl = slice(j, j + e.shape[1])
             j = sl.stop
-            e_all[:, sl] = e
+            e_all[:, sl], w_all[:, sl] = e, weight
             g[su, :, sl] = gb.transpose(2, 0, 1)
             hist[0, :, sl] = np.einsum("pij,pj->pi", vinv, xi0[:, sx])
             cm[:, :, sl] = (c[:, :, sx] @ vec) * weight[:, None, :]
         np.matmul(self.ut_mid_c[:-1], g.reshape(8, p * k), out=hist[1:].reshape(n - 1, p * k))
         modal_recursion(hist, e_all)
-        # outputs (P, outputs, n): Re(cm eta) = [cm.re, -cm.im] [eta.re; eta.im] (one product per design)
-        cf = np.empty((p, n_out, 2 * k))
-        cf[:, :, 0::2], cf[:, :, 1::2] = cm.real, -cm.imag
-        y = self._buffer_of("outputs", (p, n_out, n), float)
-        np.matmul(cf, hist.view(float).transpose(1, 2, 0), out=y)
-        # the inputs' direct part: point accelerations from B u, tyre loads k_t road + c_t road rate
+        # the Wk-weighted accelerations without a filter pass: H(z) = D + sum_j r_j / (1 - p_j / z)
+        # on eta = F_l v (v: eta[0], then the modal inputs) gives, exactly, H eta = H(l) eta
+        # - sum_j r_j p_j / (l - p_j) F_pj v, and F_pj v = eta[0] p_j^t + g F_pj(road) is a
+        # combination of signals that every design shares (``_wk_fractions``)
+        with np.errstate(all="ignore"):
+            beta = self.wk_res * self.wk_poles / (e_all[..., None] - self.wk_poles)  # (P, modes, poles)
+        gap = np.abs(e_all[..., None] - self.wk_poles).min(axis=2)
+        bad |= ((gap < WK_POLE_GAP) & (w_all > 0)).any(axis=1)
+        beta[w_all == 0] = 0.0  # padding modes
+        beta[bad] = 0.0
+        c4 = cm[:, :4]
+        g9 = np.concatenate([g.transpose(1, 2, 0), hist[0][..., None]], axis=2)  # (P, modes, 8 inputs + start)
+        gam = -np.einsum("pom,pmj,pmi->poji", c4, beta, g9, optimize=True)  # (P, 4, poles, 9)
+        kept, partner = self.wk_kept, self.wk_partner
+        gk = gam[:, :, kept] + np.where(partner[:, None] >= 0, np.conj(gam[:, :, partner]), 0.0)
+        dacc = np.einsum("ij,pjk->pik", self.point_rows @ self.acc_rows, b)  # the direct part, through H
+        coef = np.concatenate([dacc, gk.real.reshape(p, 4, -1), -gk.imag.reshape(p, 4, -1)], axis=2)
+        lo, hi = window or (0, n - i0)
+        hv = hist.view(float)
+        cw = c4 * _sos_at(self.wk_sos, 1.0 / np.where(w_all > 0, e_all, 1.0))[:, None, :]  # H(l) per mode
+        cf = np.empty((p, 4, 2 * k))
+        cf[:, :, 0::2], cf[:, :, 1::2] = cw.real, -cw.imag
+        a_w = self._buffer_of("a_w", (p, 4, hi - lo), float)
+        np.matmul(cf, hv[i0 + lo : i0 + hi].transpose(1, 2, 0), out=a_w)
+        a_w += (coef.reshape(4 * p, -1) @ self.wk_regressors[i0 + lo : i0 + hi].T).reshape(p, 4, hi - lo)
+        # tyre loads and deflections (P, 8, n recorded): Re(cm eta) = [cm.re, -cm.im] [eta.re; eta.im]
+        cf = np.empty((p, 8, 2 * k))
+        cf[:, :, 0::2], cf[:, :, 1::2] = cm[:, 4:].real, -cm[:, 4:].imag
+        y = self._buffer_of("outputs", (p, 8, n - i0), float)
+        np.matmul(cf, hv[i0:].transpose(1, 2, 0), out=y)
+        # the inputs' direct part: tyre loads k_t road + c_t road rate
         if self.direct is not None:  # the same for every design (no variable changes the tyre)
-            y[:, :8] += self.direct
+            y[:, :4] += self.direct[:, i0:]
         else:
-            y[:, :4] += np.einsum("ij,pjk->pik", self.point_rows @ self.acc_rows, b) @ self.ut.T
-            y[:, 4:8] += kt[:, :, None] * self.u[:, :4].T + self.ct0[:, None] * self.u[:, 4:].T
-        a_w = signal.sosfilt(self.wk_sos, y[:, :4], axis=-1)[:, :, i0:]
-        return {"a_w": a_w, "dyn": y[:, 4:8, i0:], "defl": y[:, 8:12, i0:]}, bad
+            y[:, :4] += kt[:, :, None] * self.u[i0:, :4].T + self.ct0[:, None] * self.u[i0:, 4:].T
+        return {"a_w": a_w, "dyn": y[:, :4], "defl": y[:, 4:]}, bad
 
     def _buffer_of(self, name: str, shape: tuple, dtype) -> np.ndarray:
         """A work array kept between calls (touching new memory costs as much as the recursion)."""
@@ -318,7 +382,7 @@ class LinearScreen:
             buf = self._buffers[name] = np.empty(size, dtype=dtype)
         return buf[:size].reshape(shape)
 
-    def _stepwise_records(self, xs: np.ndarray) -> dict[str, np.ndarray]:
+    def _stepwise_records(self, xs: np.ndarray, window: tuple[int, int] | None = None) -> dict[str, np.ndarray]:
         """The same records by the direct recursion of the states (ridesim.lti.run_batch, one
         matrix step per time step over the designs): the reference of ``_modal_records``
         (tests) and its fallback for designs with an ill-conditioned eigenbasis."""
@@ -348,7 +412,9 @@ class LinearScreen:
         out = {name: _sparse_map(m, rec) for name, m in self.maps.items()}
         road, road_rate = self.u[i0:, :4, None], self.u[i0:, 4:, None]
         dyn = kt.T[None] * (road - out["wheel"]) + self.ct0[None, :, None] * (road_rate - out["wheel_rate"])
-        return {"a_w": a_w.transpose(2, 1, 0), "dyn": dyn.transpose(2, 1, 0), "defl": out["defl"].transpose(2, 1, 0)}
+        lo, hi = window or (0, rec.shape[0])
+        return {"a_w": a_w[lo:hi].transpose(2, 1, 0), "dyn": dyn.transpose(2, 1, 0),
+                "defl": out["defl"].transpose(2, 1, 0)}
 
     def signals(self, x) -> dict[str, np.ndarray]:
         """One design's recorded signals by their signals.parquet names (ridesim.names):
@@ -362,16 +428,21 @@ class LinearScreen:
         return out
 
     def _chunk(self, xs: np.ndarray):
-        r = self._records(xs)  # (P, n, 4) each
         t0 = float(self.t[self.i0])
         windows = comfort.study_windows_s(self.lin.wheelbase_m, self.spec.config.speed_kmh)
-        local, glob = _deltas(r["a_w"], self.fs, windows, self.timing, t0)  # (P, 4 points) each
+        # a_w only where the DeltaRms windows reach (about a third of the record)
+        first, end = _delta_span(self.t.size - self.i0, self.fs, windows, self.timing, t0)
+        r = self._records(xs, (first, end))  # (P, 4, n) each
+        local, glob = _deltas(r["a_w"], self.fs, windows, self.timing, t0, first)  # (P, 4 points) each
         points = {pt: {"delta_rms_local": local[:, i], "delta_rms_global": glob[:, i]} for i, pt in enumerate(POINTS)}
         dyn, defl = r["dyn"], r["defl"]
         n = dyn.shape[2]
         dyn_rms = np.sqrt(np.einsum("pck,pck->cp", dyn, dyn) / n)  # (4, P)
-        defl_rms = np.sqrt(np.einsum("pck,pck->cp", defl, defl) / n)
-        defl_std = np.std(defl, axis=2).T
+        defl_ms = np.einsum("pck,pck->cp", defl, defl) / n
+        defl_rms = np.sqrt(defl_ms)
+        # std from the mean square and the mean (one pass, not np.std's three): the deflection's
+        # mean is below its std here, so the difference loses no digits that matter (1e-14)
+        defl_std = np.sqrt(np.maximum(defl_ms - (defl.sum(axis=2).T / n) ** 2, 0.0))
         axles = {}
         for axle, corners in AXLE_CORNERS.items():
             idx = [CORNERS.index(c) for c in corners]
@@ -394,6 +465,14 @@ class LinearScreen:
         f = np.where(r.ok[:, None], r.objectives[:, cols], PENALTY)
         g = np.where(r.ok[:, None], r.constraints, 1.0)
         return f, g
+
+
+def _sos_at(sos: np.ndarray, q):
+    """The filter of second-order sections ``sos`` at z^-1 = q (any shape, complex)."""
+    out = np.ones_like(q, dtype=complex)
+    for b0, b1, b2, _, a1, a2 in sos:
+        out = out * (b0 + q * (b1 + q * b2)) / (1.0 + q * (a1 + q * a2))
+    return out
 
 
 def _symmetric_split():
@@ -424,16 +503,25 @@ def _sparse_map(m: np.ndarray, hist: np.ndarray) -> np.ndarray:
     return out
 
 
-def _deltas(a_w: np.ndarray, fs_hz: float, windows_s, timing, t0_s: float) -> list[np.ndarray]:
+def _delta_span(n: int, fs_hz: float, windows_s, timing, t0_s: float) -> tuple[int, int]:
+    """The samples (first, end) of a record of ``n`` that ``_deltas`` reads, clipped to it."""
+    i_hit = int(round((timing.front_first_s - t0_s) * fs_hz))
+    i_end = int(round((timing.rear_last_s - t0_s) * fs_hz))
+    widest = max(max(int(round(w * fs_hz)), 1) for w in windows_s)
+    return min(max(i_hit - widest, 0), n), min(max(i_end + widest, 0), n)
+
+
+def _deltas(a_w: np.ndarray, fs_hz: float, windows_s, timing, t0_s: float, first: int = 0) -> list[np.ndarray]:
     """comfort.delta_rms's ``delta`` for each window, along the last axis (time) of ``a_w``
-    (designs, points, time): the running RMS over a window starting at each sample (study eq
-    24), its maximum from the window that ends when the front tyre first feels the bump to the
-    one that starts when the rear tyre leaves it, minus its value at the first of them."""
+    (designs, points, time; its sample 0 the record's sample ``first``): the running RMS over a
+    window starting at each sample (study eq 24), its maximum from the window that ends when the
+    front tyre first feels the bump to the one that starts when the rear tyre leaves it, minus
+    its value at the first of them."""
     c = np.empty(a_w.shape[:-1] + (a_w.shape[-1] + 1,))
     c[..., 0] = 0.0
     np.cumsum(a_w * a_w, axis=-1, out=c[..., 1:])
-    i_hit = int(round((timing.front_first_s - t0_s) * fs_hz))
-    i_end = int(round((timing.rear_last_s - t0_s) * fs_hz))
+    i_hit = int(round((timing.front_first_s - t0_s) * fs_hz)) - first
+    i_end = int(round((timing.rear_last_s - t0_s) * fs_hz)) - first
     out = []
     for window_s in windows_s:
         n = max(int(round(window_s * fs_hz)), 1)

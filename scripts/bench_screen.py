@@ -13,8 +13,9 @@ the plain study-scale run, and IGD+ against the union front of every run in the 
 
 Throughput of the linear model itself (``--throughput [N]``, default 10^5 designs): seconds for
 N random designs in the 0.5-2 box through LinearScreen.evaluate with the direct recursion of
-the states (``recursion="direct"``, the screen's recursion before the modal one) and with the
-modal recursion (the default), and the largest relative difference in f1..f12 between them.
+the states (``recursion="direct"``, the screen's recursion before the modal one, the reference)
+and with the modal recursion (the default), per 10^5 designs, their ratio, and the largest
+relative difference in f1..f12 between them.
 
 Run: python scripts/bench_screen.py [--seeds 1,2] [--workers 2] [--out DIR] [--quick]
 (about 15 min on 2 cores; --quick: tiny budgets, to try the script). With --out, a run already
@@ -75,13 +76,16 @@ def throughput(spec: OptimisationSpec, n: int) -> None:
     from ridesim.optimize.screen import LinearScreen
 
     xs = np.random.default_rng(0).uniform(0.5, 2.0, (n, 4))
-    got = {}
+    got, seconds = {}, {}
     for recursion in ("direct", "modal"):
         screen = LinearScreen(spec, recursion=recursion)
         screen.evaluate(xs[:64])  # warm: work arrays, imports
         t0 = time.perf_counter()
         got[recursion] = screen.evaluate(xs)
-        print(f"{recursion:6s} recursion: {n:,} designs in {time.perf_counter() - t0:.1f} s", flush=True)
+        seconds[recursion] = time.perf_counter() - t0
+        print(f"{recursion:6s} recursion: {n:,} designs in {seconds[recursion]:.1f} s "
+              f"({seconds[recursion] * 1e5 / n:.1f} s per 10^5)", flush=True)
+    print(f"modal against direct (the reference): {seconds['direct'] / seconds['modal']:.2f}x faster")
     rel = np.abs(got["modal"].objectives / got["direct"].objectives - 1).max()
     print(f"largest relative difference in f1..f12, modal against direct: {rel:.1e}")
 

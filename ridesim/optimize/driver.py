@@ -55,7 +55,7 @@ class Evaluator:
         self.simulated = 0
 
     def __call__(self, xs: np.ndarray) -> list[Evaluation]:
-        keys = [self.spec.design_key(x) for x in xs]
+        keys = self.spec.design_keys(xs)
         known = self.store.get_many(keys)
         todo, seen = [], set()
         for x, k in zip(xs, keys):

@@ -80,8 +80,14 @@ class OptimisationSpec:
 
     def design_key(self, x) -> str:
         """Store key of one design vector: bit-exact factors plus the result key."""
-        exact = [float(v).hex() for v in x]  # bit-exact: a design is stored once
-        return hashlib.sha256((self.result_key() + json.dumps(exact)).encode()).hexdigest()[:32]
+        return self.design_keys([x])[0]
+
+    def design_keys(self, xs) -> list[str]:
+        """Store keys of many design vectors (the result key hashed once; each as design_key)."""
+        result = self.result_key()
+        # bit-exact: a design is stored once
+        return [hashlib.sha256((result + json.dumps([float(v).hex() for v in x])).encode()).hexdigest()[:32]
+                for x in xs]
 
     def vehicle_for(self, x) -> Vehicle:
         """The vehicle of one design vector (factors on the preset's values)."""

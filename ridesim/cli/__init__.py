@@ -269,6 +269,9 @@ def optimize(
     weights: str | None = typer.Option(None, "--weights", help="pseudo-weights for the compromise (one per objective)"),
     screen: str = typer.Option("none", "--screen", help="linear: seed the multibody NSGA-II with NSGA-II on the "
                                "7-DOF linear model (only multibody evaluations are results); none: off"),
+    explore_timestep: float | None = typer.Option(None, "--explore-timestep", help="with --suspension-model reduced: "
+                                                  "the reduced tier's step, s (default 0.002; the linkage "
+                                                  "re-evaluates the front at --timestep)"),
     report: bool = ReportOpt,
     out: Path = typer.Option(..., "--out", help="optimisation folder"),
 ):
@@ -281,21 +284,12 @@ def optimize(
     spec = OptimisationSpec(vehicle.load(), road.spec(), sim.config(), names(variables), limits[0], limits[1],
                             names(objectives))
     settings = Settings(pop, gens, algorithm, seed, workers, scheduler, resume,
-                        tuple(floats(weights, "--weights")) if weights else None, screen)
+                        tuple(floats(weights, "--weights")) if weights else None, screen, explore_timestep)
     _out(out, "optimisation")
     summary = run_optimization(spec, settings, out, progress=progress_lines)
-    hv = summary["indicator"]
-    if hv["hypervolume"] is not None:
-        typer.echo(f"hypervolume {hv['hypervolume']:.4g} +- {hv['standard_error']:.2g} ({hv['points']} designs inside "
-                   f"{hv['reference']} x the baseline; Pareto set {hv['pareto_set_hypervolume']:.4g})")
+    support.echo_indicator(summary)
     finish(ctx, out, report)
-    best = summary["best"]
-    if best is None:
-        raise RunFailed("no feasible design found (see best.json)")
-    typer.echo("compromise design: " + ", ".join(f"{k} x{v:.3f}" for k, v in best["factors"].items()))
-    typer.echo("change vs baseline: " + ", ".join(f"{k} {v:+.1f} %" for k, v in best["change_percent"].items()))
-    typer.echo(f"{'dominates' if best['dominates_baseline'] else 'trades off against'} the baseline; "
-               f"{summary['feasible_pareto_size']} feasible Pareto designs; wrote {out}")
+    support.echo_compromise(summary, out)
 
 
 @app.command()

@@ -175,3 +175,29 @@ def echo_rig(result: dict) -> None:
                      f"{1e3 * r['width_above_5mm_m']:.0f} mm" for m, r in obstacles[name].items()]
             typer.echo(f"  {name}: " + "; ".join(cells))
 
+
+
+def echo_indicator(summary: dict) -> None:
+    """What ``ridesim optimize`` prints of its best.json before the report: the hypervolume and,
+    for a three-stage run, the largest difference between the tiers."""
+    hv = summary["indicator"]
+    if hv["hypervolume"] is not None:
+        typer.echo(f"hypervolume {hv['hypervolume']:.4g} +- {hv['standard_error']:.2g} ({hv['points']} designs inside "
+                   f"{hv['reference']} x the baseline; Pareto set {hv['pareto_set_hypervolume']:.4g})")
+    tiers = summary.get("tiers")
+    if tiers is not None:
+        diff = tiers["max_relative_difference"]
+        worst = "-" if diff["overall"] is None else f"{100 * diff['overall']:.2f} % ({diff['overall_objective']})"
+        typer.echo(f"{tiers['designs_on_both']} designs re-evaluated on the {tiers['result']['suspension_model']} "
+                   f"(the results); largest difference from the {tiers['explore']['suspension_model']} tier {worst}")
+
+
+def echo_compromise(summary: dict, out: Path) -> None:
+    """The compromise design and how it compares with the baseline (RunFailed if there is none)."""
+    best = summary["best"]
+    if best is None:
+        raise RunFailed("no feasible design found (see best.json)")
+    typer.echo("compromise design: " + ", ".join(f"{k} x{v:.3f}" for k, v in best["factors"].items()))
+    typer.echo("change vs baseline: " + ", ".join(f"{k} {v:+.1f} %" for k, v in best["change_percent"].items()))
+    typer.echo(f"{'dominates' if best['dominates_baseline'] else 'trades off against'} the baseline; "
+               f"{summary['feasible_pareto_size']} feasible Pareto designs; wrote {out}")

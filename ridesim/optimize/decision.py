@@ -36,16 +36,27 @@ def _unit_suffix(unit: str) -> str:
     return unit.replace(" ", "").replace("/", "_per_")
 
 
-def write_results(out: Path, spec, settings, result, baseline, history, store, evaluator) -> dict:
-    """pareto.csv, best.json (the compromise and how it compares), comparison.csv, history.json
-    and the plots; returns the best.json content."""
+def compromise(spec, settings, feasible: list) -> int:
+    """Index of the compromise among ``feasible`` evaluations (pseudo-weights, the settings' weights)."""
     from pymoo.mcdm.pseudo_weights import PseudoWeights
 
+    f, _ = objective_matrix(spec, feasible)
+    weights = np.array(settings.weights or [1.0] * len(spec.objectives), dtype=float)
+    weights = weights / weights.sum()
+    return 0 if len(feasible) == 1 else int(PseudoWeights(weights).do(f))
+
+
+def write_results(out: Path, spec, settings, evals, baseline, history, every, counts: tuple[int, int],
+                  candidates=None) -> dict:
+    """pareto.csv, best.json (the compromise and how it compares), comparison.csv, history.json
+    and the plots; returns the best.json content. ``evals``: the Pareto set's evaluations (in
+    pareto.csv's order); ``every``: the evaluations the plots show as "all"; ``counts``: (stored,
+    simulated this session); ``candidates``: which feasible designs the compromise is chosen
+    from (default: every feasible one)."""
     from ridesim.plots.optimisation import optimisation_plots
 
-    xs = np.atleast_2d(result.X) if result.X is not None else np.empty((0, len(spec.variables)))
-    evals = evaluator(xs) if xs.size else []
     feasible = [e for e in evals if e.ok and all(e.constraints[c] <= 0 for c in CONSTRAINT_NAMES)]
+    chosen = feasible if candidates is None else candidates(feasible)
     rows = []
     for e in evals:
         row = {name: x for name, x in zip(spec.variables, e.x)}
@@ -56,21 +67,15 @@ def write_results(out: Path, spec, settings, result, baseline, history, store, e
         rows.append(row)
     if rows:
         write_text_atomic(out / "pareto.csv", _csv(rows))
-    best = None
-    if feasible:
-        f, _ = objective_matrix(spec, feasible)
-        weights = np.array(settings.weights or [1.0] * len(spec.objectives), dtype=float)
-        weights = weights / weights.sum()
-        index = 0 if len(feasible) == 1 else int(PseudoWeights(weights).do(f))
-        best = feasible[index]
+    best = chosen[compromise(spec, settings, chosen)] if chosen else None
     summary = {
         "method": "pseudo-weights (pymoo.mcdm.pseudo_weights.PseudoWeights) on the feasible Pareto set",
         "weights": list(settings.weights) if settings.weights else "equal",
         "objectives_used": list(spec.objectives),
         "pareto_size": len(rows),
         "feasible_pareto_size": len(feasible),
-        "evaluations_stored": store.count(),
-        "simulated_this_session": evaluator.simulated,
+        "evaluations_stored": counts[0],
+        "simulated_this_session": counts[1],
         "baseline": {"ok": baseline.ok, "objectives": baseline.objectives, "constraints": baseline.constraints},
         "best": None,
     }
@@ -101,5 +106,5 @@ def write_results(out: Path, spec, settings, result, baseline, history, store, e
         write_text_atomic(out / "comparison.csv", _csv(comp))
     write_json_atomic(out / "best.json", summary)
     write_json_atomic(out / "history.json", [h.__dict__ for h in history])
-    optimisation_plots(out / "plots", spec, store.all(), evals, best, baseline, history)
+    optimisation_plots(out / "plots", spec, every, evals, best, baseline, history)
     return summary

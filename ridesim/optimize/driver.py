@@ -17,6 +17,12 @@ best.json); the seeds are saved in ``screen.npz`` (as data), so a resume rebuild
 same algorithm. best.json gets ``indicator`` for every run (ridesim.optimize.indicator: the
 Monte-Carlo hypervolume, against 1.1 x the baseline, of every feasible design the run
 evaluated and of its Pareto set), and ``screen`` for a screened one.
+
+A vehicle on the reduced tier (``--suspension-model reduced``) makes it a three-stage run
+(ridesim.optimize.tiers): the screen, NSGA-II on the reduced tier at ``--explore-timestep``, then
+the linkage at the run's own timestep re-evaluates the baseline, the final Pareto set and the
+explored front; only the linkage's numbers are results, and best.json's ``tiers`` block holds the
+reduced numbers of the same designs and the largest difference between the tiers.
 """
 
 from __future__ import annotations
@@ -34,12 +40,21 @@ from ridesim.errors import InputError
 from ridesim.io.atomic import folder_lock, remove_stale_temporaries, write_json_atomic
 from ridesim.io.manifest import write_manifest
 from ridesim.io.readers import read_json
-from ridesim.optimize.decision import write_results
+from ridesim.optimize.decision import compromise, write_results
 from ridesim.optimize.indicator import front_indicator
 from ridesim.optimize.problem import OptimisationSpec, SuspensionProblem
 from ridesim.optimize.runners import DaskRunner, LocalRunner
 from ridesim.optimize.state import load_state, mismatches, save_state
 from ridesim.optimize.store import EvalStore, Evaluation
+from ridesim.optimize.tiers import (
+    Tiers,
+    explored_front,
+    feasible,
+    model_tiers,
+    nondominated_designs,
+    stage_designs,
+    tier_record,
+)
 from ridesim.summary import vehicle_record
 
 ALGORITHMS = ("nsga2", "nsga3", "unsga3")
@@ -163,6 +178,8 @@ class Settings:
     resume: bool = False
     weights: tuple[float, ...] | None = None  # pseudo-weights for the compromise (equal if None)
     screen: str = "none"  # "linear": the linear model's NSGA-II seeds the multibody one (SCREENS)
+    # the reduced tier's step in a three-stage run (None: tiers.EXPLORE_TIMESTEP_S; a linkage run refuses one)
+    explore_timestep: float | None = None
 
     def check(self, n_obj: int) -> Settings:
         """Validate the settings (InputError names the option and its range)."""
@@ -214,13 +231,14 @@ def _population_stats(spec, algorithm, gen, evaluator, sims_before, seconds) -> 
                            float(feasible.mean()), best, seconds, front)
 
 
-def _study_record(spec: OptimisationSpec, settings: Settings) -> dict:
+def _study_record(spec: OptimisationSpec, settings: Settings, tiers: Tiers) -> dict:
     return {"vehicle": vehicle_record(spec.vehicle), "road": asdict(spec.road),
             "config": asdict(spec.config), "variables": list(spec.variables), "bounds": [spec.lower, spec.upper],
             "objectives": list(spec.objectives), "pop": settings.pop, "gens": settings.gens,
             "algorithm": settings.algorithm, "seed": settings.seed,
             "weights": list(settings.weights) if settings.weights else None} | (
-                {"screen": settings.screen} if settings.screen != "none" else {})  # a plain run's record as before
+                {"screen": settings.screen} if settings.screen != "none" else {}) | (
+                {"tiers": tiers.record()} if tiers.staged else {})  # a plain run's record as before
 
 
 class Resume:
@@ -229,9 +247,9 @@ class Resume:
     (checkpoint.npz), the screen's seeds (screen.npz); ``replay`` rebuilds the saved generations
     from the store alone."""
 
-    def __init__(self, out: Path, spec: OptimisationSpec, settings: Settings):
+    def __init__(self, out: Path, spec: OptimisationSpec, settings: Settings, tiers: Tiers):
         remove_stale_temporaries(out)  # of a killed run (created under the folder's lock: none is running)
-        self.out, self.record = out, _study_record(spec, settings)
+        self.out, self.record = out, _study_record(spec, settings, tiers)
         self.state_path, self.store_path = out / "checkpoint.npz", out / "evaluations.sqlite"
         self.record_path, self.seeds_path = out / "study.json", out / "screen.npz"
         self.resuming, self.state = self.record_path.exists(), None
@@ -274,10 +292,11 @@ class GenerationLog(Callback):
     history only."""
 
     def __init__(self, spec: OptimisationSpec, settings: Settings, evaluator: Evaluator, state_path: Path,
-                 report: Callable[[Progress], None]):
+                 report: Callable[[Progress], None], stage: str = "multibody"):
         super().__init__()
         self.spec, self.settings, self.evaluator, self.state_path, self.report = (spec, settings, evaluator,
                                                                                   state_path, report)
+        self.stage = stage
         self.history: list[GenerationStats] = []
         self.replaying = False
         self.start()
@@ -301,7 +320,7 @@ class GenerationLog(Callback):
         save_state(self.state_path, len(self.history), algorithm)
         elapsed, total, gens = now - self.t_start, self.settings.pop * self.settings.gens, self.settings.gens
         per_gen = elapsed / (len(self.history) - self.done_before)
-        self.report(Progress("multibody", min(stats.evaluations, total), total,
+        self.report(Progress(self.stage, min(stats.evaluations, total), total,
                              (self.evaluator.simulated - self.sims_before) / max(elapsed, 1e-9),
                              per_gen * (gens - stats.gen), stats.gen, gens, stats.feasible_share))
 
@@ -311,26 +330,33 @@ def run_optimization(spec: OptimisationSpec, settings: Settings, out: Path,
     """Run (or resume) an optimisation into ``out``; returns the decision summary (best.json).
     ``progress`` receives ``Progress`` events; ``str(event)`` is its line (nothing is printed)."""
     report = progress or (lambda event: None)
-    spec.check(), settings.check(len(spec.objectives))
-    screen = _screen(spec, settings)  # a design space the screen cannot take is refused before any file
+    tiers = model_tiers(spec, settings.explore_timestep)
+    specs = (tiers.explore, tiers.result) if tiers.staged else (spec,)
+    for checked in specs:
+        checked.check()
+    settings.check(len(spec.objectives))
+    screen = _screen(tiers.result, settings)  # a design space the screen cannot take is refused before any file
+    explore = tiers.explore
     Path(out).mkdir(parents=True, exist_ok=True)
     with folder_lock(out):
-        resume = Resume(Path(out), spec, settings)
+        resume = Resume(Path(out), spec, settings, tiers)
         # an unreachable cluster is refused before the store is touched; local workers warm up during the screen
         runner = DaskRunner(settings.scheduler) if settings.scheduler else LocalRunner(settings.workers)
         store = None
         try:
-            runner.warm(spec)
-            screened = _seeds(spec, settings, screen, resume.stored_seeds, report) if screen else None
+            for warmed in specs:
+                runner.warm(warmed)
+            screened = _seeds(tiers.result, settings, screen, resume.stored_seeds, report) if screen else None
             # every file is checked (and the state rebuilt from the store) before anything is written
             algorithm = make_algorithm(settings.algorithm, settings.pop, len(spec.objectives), settings.seed,
                                        screened[0] if screened else None)
             store = EvalStore(resume.store_path, must_exist=resume.state is not None)
-            log = GenerationLog(spec, settings, Evaluator(spec, store, None), resume.state_path, report)
-            algorithm.setup(SuspensionProblem(spec, log.evaluator), termination=("n_gen", settings.gens),
+            log = GenerationLog(explore, settings, Evaluator(explore, store, None), resume.state_path, report,
+                                explore.vehicle.suspension_model if tiers.staged else "multibody")
+            algorithm.setup(SuspensionProblem(explore, log.evaluator), termination=("n_gen", settings.gens),
                             seed=settings.seed, verbose=False, callback=log)
             resume.replay(algorithm, log, report)
-            summary = _optimise(spec, settings, resume, algorithm, log, runner, screened, report)
+            summary = _optimise(tiers, settings, resume, algorithm, log, runner, screened, report)
         finally:
             runner.close()
             if store is not None:
@@ -347,9 +373,12 @@ def _screen(spec: OptimisationSpec, settings: Settings):
     return LinearScreen(spec)
 
 
-def _optimise(spec, settings, resume: Resume, algorithm, log: GenerationLog, runner, screened, report) -> dict:
+def _optimise(tiers: Tiers, settings, resume: Resume, algorithm, log: GenerationLog, runner, screened,
+              report) -> dict:
     """The rest of a run once every file is checked: save the seeds and the record, evaluate the
-    baseline, run the generations, write the results and the indicator."""
+    baseline, run the generations, write the results and the indicator (of a three-stage run:
+    after the linkage's stage, ridesim.optimize.tiers)."""
+    spec = tiers.explore
     screen_record = screened[1] if screened else None
     if screened and resume.stored_seeds is None:  # a fresh run's seeds replace any
         from ridesim.optimize.screen import save_seeds
@@ -366,14 +395,65 @@ def _optimise(spec, settings, resume: Resume, algorithm, log: GenerationLog, run
     while algorithm.has_next():
         algorithm.next()
     result = algorithm.result()
-    summary = write_results(resume.out, spec, settings, result, baseline, log.history, store, evaluator)
     xs = np.atleast_2d(result.X) if result.X is not None else np.empty((0, len(spec.variables)))
-    summary["indicator"] = front_indicator(store.all(), baseline, spec.objectives,
-                                           pareto_set=evaluator(xs) if xs.size else [])
+    if tiers.staged:
+        summary = _linkage_stage(tiers, settings, resume.out, xs, baseline, log, runner, report)
+    else:
+        summary = write_results(resume.out, spec, settings, evaluator(xs) if xs.size else [], baseline, log.history,
+                                store.all(), (store.count(), evaluator.simulated))
+        summary["indicator"] = front_indicator(store.all(), baseline, spec.objectives,
+                                               pareto_set=evaluator(xs) if xs.size else [])
     if screen_record is not None:
         summary["screen"] = screen_record
     write_json_atomic(resume.out / "best.json", summary)
     write_manifest(resume.out)  # last: every file's size and sha256, checked on every read-back
+    return summary
+
+
+def _linkage_stage(tiers: Tiers, settings, out: Path, xs: np.ndarray, baseline: Evaluation, log: GenerationLog,
+                   runner, report) -> dict:
+    """The third stage of a three-stage run (ridesim.optimize.tiers): the linkage evaluates the
+    baseline, the final Pareto set and the explored front; the results, the compromise (chosen
+    again, among the Pareto set's designs feasible and non-dominated on the linkage) and the
+    indicator are its numbers; best.json's ``tiers`` block holds both tiers' numbers of the
+    same designs."""
+    explore, linkage, store = tiers.explore, tiers.result, log.evaluator.store
+    rows = store.all()
+    explored = [e for e, key in zip(rows, explore.design_keys([e.x for e in rows])) if e.key == key]
+    designs = stage_designs(xs, explored_front(explored, baseline, explore.objectives), linkage)
+    keys = set(linkage.design_keys(designs))
+    total, known = len(keys), len(store.get_many(list(keys)))
+    report(Progress("note", message=f"linkage: the baseline, the Pareto set ({len(xs)}) and the explored front "
+                                    f"({len(designs) - 1 - len(xs)} more) at {linkage.config.timestep_s:g} s, "
+                                    f"{known} of {total} stored"))
+    t0, last, done = time.perf_counter(), [0.0], [known]
+
+    def step(_evaluation) -> None:
+        done[0] += 1
+        now = time.perf_counter() - t0
+        if done[0] >= total or now - last[0] >= 0.5:  # at most two lines a second
+            last[0], rate = now, (done[0] - known) / max(now, 1e-9)
+            report(Progress("linkage", done[0], total, rate, (total - done[0]) / rate if rate > 0 else float("nan"),
+                            settings.gens, settings.gens))
+
+    evaluator = Evaluator(linkage, store, runner, on_result=step)
+    linked, reduced = evaluator(np.array(designs)), log.evaluator(np.array(designs))  # reduced: all stored
+    pareto = linked[1 : 1 + len(xs)]
+    summary = write_results(out, linkage, settings, pareto, linked[0], log.history, linked,
+                            (store.count(), log.evaluator.simulated + evaluator.simulated),
+                            candidates=lambda found: nondominated_designs(found, linkage.objectives))
+    summary["method"] = ("pseudo-weights (pymoo.mcdm.pseudo_weights.PseudoWeights) on the Pareto set's designs "
+                         "feasible and non-dominated on the linkage")
+    summary["indicator"] = front_indicator(linked, linked[0], linkage.objectives, pareto_set=pareto)
+    summary["indicator"]["designs"] = ("every feasible linkage evaluation of the run: the baseline, the Pareto set "
+                                       "and the explored front (pareto_set_*: the final population's)")
+    explore_pareto = [e for e in reduced[1 : 1 + len(xs)] if feasible(e)]
+    explore_best = explore_pareto[compromise(explore, settings, explore_pareto)].x if explore_pareto else None
+    best_x = list(summary["best"]["factors"].values()) if summary["best"] else None
+    indicator = front_indicator(explored, baseline, explore.objectives, pareto_set=reduced[1 : 1 + len(xs)])
+    indicator["designs"] = "every feasible explored evaluation of the run (pareto_set_*: the final population's)"
+    summary["tiers"] = tier_record(tiers, list(zip(reduced, linked)), len(xs), best_x, indicator, explore_best,
+                                   {"explore": len(explored), "result": store.count() - len(explored)})
     return summary
 
 

@@ -1,37 +1,44 @@
-"""Benchmark: what one optimiser evaluation costs and how designs are evaluated in parallel
-(optimisation issue, issue 14).
+"""Benchmark: the optimiser's throughput targets (issue 22) and what one evaluation costs.
 
-Prints, for the default model (baseline, 30 km/h bump course, default tyre model and start):
-  - ms per evaluation in one process, and its split: build (the optimiser's: the baseline car
-    with the design's numbers written into its arrays, ridesim.optimize.problem.design_car; the
-    render + compile of build_car is printed beside it), inputs (the coupling's road inputs and
-    controls), the steady start, the simulation (rollout) and the post-processing (signals and
-    summary);
-  - the local process pool with 1 and 2 workers, the parallel efficiency 2 vs 1 (target
-    >= 90 %) and the overhead ratio: pool wall x workers / the evaluations' own summed wall
-    time (target <= 1.10);
-  - the batched alternative: one mujoco.rollout call over a chunk of designs (a list of
-    MjModel) on native threads, measured on whole evaluations (build, inputs, start,
-    simulation, post-processing: everything but the rollout stays serial Python);
-  - the study-scale estimate (5,000 evaluations; target <= 120 s, stretch 60 s).
-The machine is shared and noisy: every figure is the minimum over REPEATS runs.
-Run: python scripts/bench_optimize.py [--former]   (one to three minutes; --former: the former
-default start, static with a 1 s lead, for a before/after on the same machine)
+By default prints, on this machine, against the targets (baseline car, the study's problem):
+  - the study scale (``--pop 100 --gens 50 --workers 2 --seed 1``) end to end through
+    ``run_optimization`` (what ``ridesim optimize --no-report`` runs: screen, generations,
+    results, plots, the three-stage run's linkage re-evaluation included) for the plain linkage
+    run, the screened one (``--screen linear``) and the three-stage one (``--screen linear
+    --suspension-model reduced``: NSGA-II on the reduced tier at 2 ms, the final Pareto set and
+    the explored front re-evaluated on the linkage); target <= 120 s, stretch 60 s;
+  - the hypervolume of each run's linkage-evaluated front (best.json ``indicator.hypervolume``,
+    ridesim.optimize.indicator: every feasible linkage evaluation of the run, normalised by the
+    baseline, reference 1.1) and its ratio to the plain run's; target >= 1 (the same seed);
+  - the marginal wall time per evaluation at ``--pop 40`` on 2 workers: the seconds of
+    generations 3 to 6 (history.json) over their 160 evaluations, so the start-up, the first
+    generations and the results are left out, for the plain and the three-stage run (whose
+    generations are the reduced tier's); target <= 20 ms.
+The machine is shared and noisy; each figure is one run.
+``--quick``: 8 x 2 and 8 x 4 instead (to try the script, seconds not minutes; its numbers say
+nothing of the targets). ``--evaluation``: the per-evaluation report instead (ms per evaluation
+in one process and its split, the process pool with 1 and 2 workers, the batched rollout).
+Run: python scripts/bench_optimize.py [--quick] [--workers 2] [--seed 1] [--out DIR]
+     python scripts/bench_optimize.py --evaluation [--former]   (one to three minutes; --former:
+     the former default start, static with a 1 s lead, for a before/after on the same machine)
 """
 
+import argparse
 import dataclasses
+import json
 import os
-import sys
+import tempfile
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco import rollout
 
 from ridesim.model.build import build_car
-from ridesim.optimize import LocalRunner, OptimisationSpec, evaluate_designs
+from ridesim.optimize import LocalRunner, OptimisationSpec, Settings, evaluate_designs, run_optimization
 from ridesim.optimize.problem import design_car
-from ridesim.params import load_vehicle
+from ridesim.params import load_vehicle, with_suspension_model
 from ridesim.sim.simulate import _rollout_chunked, finish_run, prepare_run
 from ridesim.sim.steady import steady_start
 from ridesim.summary import build_summary
@@ -39,6 +46,11 @@ from ridesim.summary import build_summary
 REPEATS = 3
 N_DESIGNS = 48
 STUDY_EVALUATIONS = 5000
+# label -> (--screen, --suspension-model) of each study-scale run; the plain run is the reference
+RUNS = {"plain linkage": ("none", "linkage"), "screened": ("linear", "linkage"),
+        "three-stage": ("linear", "reduced")}
+MARGINAL = ("plain linkage", "three-stage")  # the runs whose marginal cost per evaluation is measured
+TARGET_S, STRETCH_S, TARGET_MS = 120.0, 60.0, 20.0
 
 
 def timed(fn):
@@ -119,7 +131,7 @@ def batched(spec, designs, road, threads, chunk):
     return (time.perf_counter() - t0) / len(designs), objectives
 
 
-def main(former: bool = False):
+def evaluation_report(former: bool = False):
     spec = OptimisationSpec(load_vehicle("baseline"))
     if former:
         spec = dataclasses.replace(spec, config=dataclasses.replace(spec.config, start="static", lead_s=1.0))
@@ -162,5 +174,77 @@ def main(former: bool = False):
           f"{STUDY_EVALUATIONS * per_eval[best]:.0f} s (target <= 120 s, stretch 60 s)")
 
 
+
+def optimise(folder: Path, label: str, pop: int, gens: int, seed: int, workers: int) -> tuple[dict, float, list]:
+    """One run as the command line runs it: best.json, its wall time (s) and its history."""
+    screen, tier = RUNS[label]
+    vehicle = load_vehicle("baseline")
+    spec = OptimisationSpec(vehicle if tier == "linkage" else with_suspension_model(vehicle, tier))
+    t0 = time.perf_counter()
+    best = run_optimization(spec, Settings(pop=pop, gens=gens, seed=seed, workers=workers, screen=screen), folder)
+    wall = time.perf_counter() - t0
+    return best, wall, json.loads((folder / "history.json").read_text())
+
+
+def marginal_ms(history: list, first: int = 2) -> float:
+    """ms per evaluation of the generations after the ``first`` ones (history.json's seconds)."""
+    later = history[first:]
+    evaluations = history[-1]["evaluations"] - history[first - 1]["evaluations"]
+    return 1000.0 * sum(h["seconds"] for h in later) / evaluations
+
+
+def targets(root: Path, quick: bool, workers: int, seed: int) -> None:
+    """The study-scale runs, the marginal runs, and the table against the targets."""
+    (pop, gens), (mpop, mgens) = ((8, 2), (8, 4)) if quick else ((100, 50), (40, 6))
+    study, marginal = {}, {}
+    for label in RUNS:
+        study[label] = optimise(root / f"study_{label.replace(' ', '_')}", label, pop, gens, seed, workers)
+    for label in MARGINAL:
+        marginal[label] = marginal_ms(optimise(root / f"marginal_{label.replace(' ', '_')}", label, mpop, mgens,
+                                               seed, workers)[2])
+    plain_hv = study["plain linkage"][0]["indicator"]["hypervolume"]
+    print(f"cores: {os.cpu_count()}, mujoco {mujoco.__version__}, {workers} workers, seed {seed}"
+          + ("; --quick: these sizes say nothing of the targets" if quick else ""))
+    print(f"study scale, pop {pop} x {gens} gens (target <= {TARGET_S:.0f} s, stretch {STRETCH_S:.0f} s; "
+          "hypervolume of the linkage-evaluated front >= the plain run's):")
+    for label, (best, wall, _) in study.items():
+        hv, se = best["indicator"]["hypervolume"], best["indicator"]["standard_error"]
+        ratio = hv / plain_hv if hv is not None and plain_hv else float("nan")
+        tiers = best.get("tiers")
+        evals = (f"{tiers['evaluations']['explore']} reduced + {tiers['evaluations']['result']} linkage"
+                 if tiers else f"{best['evaluations_stored']} linkage")
+        hv_text = "-" if hv is None else f"{hv:.3g} +- {se:.1g}"
+        print(f"  {label:<14s} {wall:7.1f} s {'ok' if wall <= TARGET_S else 'over':>4s}"
+              f"{' (stretch met)' if wall <= STRETCH_S else '':<14s} HV {hv_text:<18s} x{ratio:6.3f} of plain "
+              f"{'ok' if ratio >= 1.0 else 'below':>5s}; {evals} evaluations")
+        if tiers and tiers["max_relative_difference"]["overall"] is not None:
+            d = tiers["max_relative_difference"]
+            print(f"  {'':<14s} largest difference reduced vs linkage {100 * d['overall']:.2f} % "
+                  f"({d['overall_objective']}) over {tiers['designs_on_both']} designs")
+    print(f"marginal wall time per evaluation, pop {mpop}, generations 3-{mgens} (target <= {TARGET_MS:.0f} ms):")
+    for label, ms in marginal.items():
+        print(f"  {label:<14s} {ms:6.1f} ms {'ok' if ms <= TARGET_MS else 'over'}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="tiny sizes, to try the script")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=None, help="keep the runs' folders here (default: a temporary one)")
+    ap.add_argument("--evaluation", action="store_true", help="the per-evaluation report instead")
+    ap.add_argument("--former", action="store_true", help="with --evaluation: the former start (static, 1 s lead)")
+    a = ap.parse_args()
+    if a.evaluation:
+        evaluation_report(a.former)
+        return
+    if a.out is not None:
+        a.out.mkdir(parents=True, exist_ok=True)
+        targets(a.out, a.quick, a.workers, a.seed)
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        targets(Path(tmp), a.quick, a.workers, a.seed)
+
+
 if __name__ == "__main__":
-    main("--former" in sys.argv[1:])
+    main()

@@ -85,3 +85,28 @@ def test_the_option_names_the_tier_and_refuses_others(tmp_path):
     assert ok.exit_code == 0, ok.output
     vehicle = json.loads((tmp_path / "m" / "vehicle.json").read_text())
     assert "reduced_path_error" in json.dumps(vehicle)
+
+
+def test_every_element_keeps_the_unsprung_mass_of_the_hinge():
+    """With every element on (top mount, wheel recession, tables, stops), the reduced hinge
+    carries the linkage's kinetic-energy mass at the wheel centre: its own body parts are not
+    confused with the elements' (a recession carrier is another body)."""
+    import mujoco
+
+    from ridesim.model.kinematics import arm_dof
+
+    vehicle = with_suspension_model(load_vehicle("baseline_curves"), "reduced")
+    car = build_car(vehicle)
+    m = car.model
+    d = mujoco.MjData(m)
+    d.qpos[:] = car.qpos_eq
+    mujoco.mj_forward(m, d)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    linkage = build_car(load_vehicle("baseline_curves")).kinematics
+    for c in ("fl", "fr"):
+        dof, gain = arm_dof(m, vehicle, c), car.kinematics[c].arm_angle_per_m
+        spin = int(m.joint(f"{c}_wheel_spin").dofadr[0])
+        # the hinge's inertia per wheel rise, the wheel free to spin
+        hinge = full[dof, dof] - full[dof, spin] ** 2 / full[spin, spin]
+        assert hinge * gain**2 == pytest.approx(linkage[c].unsprung_mass_kg, rel=0.01), c

@@ -51,9 +51,10 @@ class Reduced(Suspension):
             "axis": laws.axis,
             "arm_range": stop_range(preload.arm_angle_per_m.get(corner), params),
             # a top mount's mass is the carrier's (the linkage's strut rod holds it)
-            "carrier_mass": laws.carrier_mass_kg - (mount.mass_kg if mount is not None else 0.0),
-            "carrier_com": laws.carrier_com,
-            "carrier_inertia": [laws.carrier_inertia_kg_m2] * 3,
+            # (the recession's carrier, where the car has one, is another body: ridesim.model.mjcf)
+            "links_mass": laws.carrier_mass_kg - (mount.mass_kg if mount is not None else 0.0),
+            "links_com": laws.carrier_com,
+            "links_inertia": [laws.carrier_inertia_kg_m2] * 3,
             "held": {"mass": laws.held_mass_kg, "pos": wc - cog + laws.held_com} if laws.held_mass_kg > 0 else None,
             "wheel_pos": np.zeros(3),
             "spring_lower": laws.spring_lower,

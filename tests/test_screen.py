@@ -32,7 +32,12 @@ def spec():
 
 @pytest.fixture(scope="module")
 def screen(spec):
-    return LinearScreen(spec)
+    return LinearScreen(spec)  # the compiled kernel (the default)
+
+
+@pytest.fixture(scope="module")
+def modal(spec):
+    return LinearScreen(spec, recursion="modal")  # the numpy reference, which keeps the records
 
 
 def test_linear_objectives_match_mujoco_where_the_car_stays_linear():
@@ -192,11 +197,12 @@ def test_resume_refuses_damaged_seeds(screened, tmp_path):
         assert (folder / "best.json").read_text() == before
 
 
-def test_modal_recursion_is_the_direct_recursion(spec, screen):
+def test_modal_recursion_is_the_direct_recursion(spec, modal):
     # the box's corners and centre (3^4 designs) and random designs: the modal recursion (the
-    # screen's) against the direct recursion of the states (today's before the modal one, kept)
+    # numpy reference) against the direct recursion of the states (the one before it, kept)
     grid = np.array(np.meshgrid(*[[0.5, 1.0, 2.0]] * 4)).reshape(4, -1).T
     xs = np.vstack([grid, np.random.default_rng(11).uniform(0.5, 2.0, (40, 4))])
+    screen = modal
     modal = screen.evaluate(xs)
     direct = LinearScreen(spec, recursion="direct").evaluate(xs)
     rel = np.abs(modal.objectives / direct.objectives - 1).max()
@@ -211,9 +217,10 @@ def test_modal_recursion_is_the_direct_recursion(spec, screen):
         assert np.abs(r_m[name] - r_d[name]).max() <= 1e-11 * np.abs(r_d[name]).max(), name
 
 
-def test_ill_conditioned_designs_fall_back_to_the_direct_recursion(spec, screen, monkeypatch):
+def test_ill_conditioned_designs_fall_back_to_the_direct_recursion(spec, modal, monkeypatch):
     from ridesim.optimize import screen as screen_module
 
+    screen = modal
     xs = np.random.default_rng(12).uniform(0.5, 2.0, (6, 4))
     ref = screen.evaluate(xs).objectives
     monkeypatch.setattr(screen_module, "MAX_MODAL_CONDITION", 0.0)  # every eigenbasis "ill-conditioned"
@@ -254,12 +261,46 @@ def test_wk_partial_fractions_are_the_filter(screen):
     assert np.abs(got - want).max() < 1e-13 * np.abs(want).max()
 
 
-def test_modes_near_a_wk_pole_fall_back_to_the_direct_recursion(spec, screen, monkeypatch):
+def test_modes_near_a_wk_pole_fall_back_to_the_direct_recursion(spec, modal, monkeypatch):
     from ridesim.optimize import screen as screen_module
 
+    screen = modal
     xs = np.random.default_rng(13).uniform(0.5, 2.0, (6, 4))
     ref = screen.evaluate(xs).objectives
     monkeypatch.setattr(screen_module, "WK_POLE_GAP", 10.0)  # every mode "at" a pole
     out, bad = screen._modal_records(xs)
     assert bad.all()
     np.testing.assert_allclose(screen.evaluate(xs).objectives, ref, rtol=1e-9)
+
+
+def test_compiled_kernel_is_the_numpy_reference(spec, screen, modal, monkeypatch):
+    # 3^4 box corners and centre, 240 random designs and the box's soft-spring, hard-damper edge
+    # (the lift-off cases): the compiled kernel (exp by scaling and squaring, the direct recursion,
+    # running sums) against the numpy modal path, and against it with every design on its
+    # fallback (the direct recursion of the states), to 1e-9 in everything the screen returns
+    from ridesim.optimize import screen as screen_module
+
+    grid = np.array(np.meshgrid(*[[0.5, 1.0, 2.0]] * 4)).reshape(4, -1).T
+    rng = np.random.default_rng(21)
+    edge = np.column_stack([rng.uniform(0.5, 0.6, (20, 2)), rng.uniform(1.8, 2.0, (20, 2))])
+    xs = np.vstack([grid, rng.uniform(0.5, 2.0, (240, 4)), edge])
+    got = screen.evaluate(xs)
+    refs = {"modal": modal.evaluate(xs)}
+    monkeypatch.setattr(screen_module, "MAX_MODAL_CONDITION", 0.0)  # every eigenbasis "ill-conditioned"
+    assert modal._modal_records(xs[:3])[1].all()
+    refs["fallback"] = modal.evaluate(xs)
+    assert got.airborne_s.max() > 0  # some tyres leave the road
+    for name, ref in refs.items():
+        rel = np.abs(got.objectives / ref.objectives - 1).max()
+        print(f"compiled against {name}: largest relative difference in f1..f12 {rel:.1e}")  # measured: 2e-13
+        assert rel < 1e-9, name
+        np.testing.assert_allclose(got.constraints, ref.constraints, rtol=1e-9, atol=1e-15)
+        np.testing.assert_array_equal(got.airborne_s, ref.airborne_s)
+        np.testing.assert_array_equal(got.ok, ref.ok)
+    # a design of its own, or among others (its group of lanes, padded or not): the same numbers
+    np.testing.assert_allclose(screen.evaluate(xs[5:6]).objectives[0], got.objectives[5], rtol=1e-12)
+
+
+def test_compiled_kernel_refuses_an_unknown_recursion(spec):
+    with pytest.raises(ValueError, match="compiled"):
+        LinearScreen(spec, recursion="numba")

@@ -16,17 +16,23 @@ starts from its static state on the road ``SCREEN_HISTORY_S`` before the run's f
 (forgotten to < 0.5 % in every objective by the recorded window); and it runs on its own time
 step ``SCREEN_DT_S`` (4 ms; the Wk filter's lowest allowed rate is 250 Hz): exact
 zero-order-hold discretisation per design, the road heights and rates held at each step's
-midpoint, split into the symmetric and antisymmetric halves of a left/right-symmetric car, and
-run in each design's modal coordinates: one complex scalar recursion per mode, all the modes
+midpoint, split into the symmetric and antisymmetric halves of a left/right-symmetric car.
+
+By default (``recursion="compiled"``) each design runs in one compiled pass over time
+(ridesim.optimize.screen_kernel, numba): its exact step by scaling and squaring, the direct
+recursion of its states, its outputs and the running sums that its objectives need, so no
+record is kept and no eigenbasis is needed (no fallback). The numpy paths keep the records
+(``responses``, ``signals``) and are the kernel's reference (to 1e-9, tests): ``"modal"``
+runs in each design's modal coordinates: one complex scalar recursion per mode, all the modes
 of all the designs of a chunk stepped together (ridesim.lti.modal_recursion), with the modal
 inputs and the outputs as matrix products; the Wk filter is folded into the modes in partial
 fractions (no filter pass over the histories), and the weighted accelerations are formed only
-where the DeltaRms windows reach. The direct
-recursion of the states (ridesim.lti.zoh and run_batch, ``recursion="direct"``) is kept as the
-reference (the two agree to 1e-13 relative in every objective, tests) and as the fallback for
-a design whose eigenvector matrix is ill-conditioned (timing of 10^5 designs: ``python
-scripts/bench_screen.py --throughput``). Against the same model at the multibody's 1 ms step
-the objectives differ by less than 0.5 % (``scripts/linear_vs_multibody.py``, tests).
+where the DeltaRms windows reach. The direct recursion of the states (ridesim.lti.zoh and
+run_batch, ``recursion="direct"``) is the modal path's reference (the two agree to 1e-13
+relative in every objective, tests) and its fallback for a design whose eigenvector matrix is
+ill-conditioned. Timing of 10^5 designs, compiled against modal: ``python
+scripts/bench_screen.py --throughput``. Against the same model at the multibody's 1 ms step the
+objectives differ by less than 0.5 % (``scripts/linear_vs_multibody.py``, tests).
 
 A linear design "fails" like a multibody run when its tyre force (static load plus the linear
 dynamic load) stays at or below zero longer than the spec's ``max_airborne_s``: the linear
@@ -72,6 +78,10 @@ SCREEN_HISTORY_S = 0.5
 # divide by the gap) goes to the direct recursion: at the gap, 1e-16 / 1e-6 of the outputs' rounding
 WK_POLE_GAP = 1e-6
 CHUNK = 512  # designs per vectorised recursion (its state history: n x 14 x CHUNK floats, ~80 MB)
+COMPILED_CHUNK = 8192  # designs per call of the compiled kernel (their A and B: 2.5 kB each)
+# "compiled": the statistics per design in one compiled pass (ridesim.optimize.screen_kernel);
+# "modal" and "direct": the numpy recursions that keep the records (the reference, and signals())
+RECURSIONS = ("compiled", "modal", "direct")
 # variables the screen cannot take: a tyre stiffness changes the static deflection, hence the
 # enveloped road under the tyre and the run plan, design by design
 UNSUPPORTED = ("tyre_stiffness",)
@@ -92,7 +102,7 @@ class LinearScreen:
     designs; ``evaluate(xs)`` returns their objectives and constraints."""
 
     def __init__(self, spec: OptimisationSpec, dt_s: float = SCREEN_DT_S, history_s: float = SCREEN_HISTORY_S,
-                 car=None, recursion: str = "modal"):
+                 car=None, recursion: str = "compiled"):
         from ridesim.model.build import build_car
 
         bad = [v for v in spec.variables if v in UNSUPPORTED]
@@ -105,8 +115,8 @@ class LinearScreen:
         if not profile.road_following:
             raise InputError(f"--screen linear: tyre model {spec.config.tyre_model!r} has no effective road profile "
                              "for the linear model (allowed: any road-following enveloping)")
-        if recursion not in ("modal", "direct"):
-            raise ValueError(f"recursion {recursion!r}: allowed 'modal', 'direct'")
+        if recursion not in RECURSIONS:
+            raise ValueError(f"recursion {recursion!r}: allowed {', '.join(map(repr, RECURSIONS))}")
         self.spec, self.dt, self.recursion = spec, float(dt_s), recursion
         cfg, vehicle = spec.config, spec.vehicle
         road = spec.road.build()
@@ -237,7 +247,8 @@ class LinearScreen:
     def evaluate(self, xs) -> ScreenResult:
         """Linear objectives, constraints and lift-off of designs ``xs`` (P x n_var factors)."""
         xs = np.atleast_2d(np.asarray(xs, dtype=float))
-        parts = [self._chunk(xs[i : i + CHUNK]) for i in range(0, xs.shape[0], CHUNK)]
+        size = COMPILED_CHUNK if self.recursion == "compiled" else CHUNK
+        parts = [self._chunk(xs[i : i + size]) for i in range(0, xs.shape[0], size)]
         if not parts:
             empty = np.empty((0, len(OBJECTIVE_NAMES)))
             return ScreenResult(empty, np.empty((0, 2)), np.empty((0, 4)), np.empty(0, dtype=bool))
@@ -265,8 +276,9 @@ class LinearScreen:
         """The recorded signals of designs ``xs``, designs first: ``a_w``, ``dyn``, ``defl``
         (P, 4, n recorded; views of work arrays that the next call overwrites; ``a_w`` only over
         the recorded samples ``window`` (first, end) where given), in modal
-        coordinates (``_modal_records``), designs whose eigenbasis is ill-conditioned through the
-        direct recursion (``_stepwise_records``; all of them with ``recursion="direct"``)."""
+        coordinates (``_modal_records``; also with ``recursion="compiled"``, which keeps no
+        records), designs whose eigenbasis is ill-conditioned through the direct recursion
+        (``_stepwise_records``; all of them with ``recursion="direct"``)."""
         xs = np.atleast_2d(np.asarray(xs, dtype=float))
         window = window or (0, self.t.size - self.i0)
         if self.recursion == "direct":
@@ -432,24 +444,57 @@ class LinearScreen:
         windows = comfort.study_windows_s(self.lin.wheelbase_m, self.spec.config.speed_kmh)
         # a_w only where the DeltaRms windows reach (about a third of the record)
         first, end = _delta_span(self.t.size - self.i0, self.fs, windows, self.timing, t0)
+        if self.recursion == "compiled":
+            return self._objectives(*self._compiled_statistics(xs, windows, t0, first, end))
         r = self._records(xs, (first, end))  # (P, 4, n) each
         local, glob = _deltas(r["a_w"], self.fs, windows, self.timing, t0, first)  # (P, 4 points) each
-        points = {pt: {"delta_rms_local": local[:, i], "delta_rms_global": glob[:, i]} for i, pt in enumerate(POINTS)}
         dyn, defl = r["dyn"], r["defl"]
         n = dyn.shape[2]
-        dyn_rms = np.sqrt(np.einsum("pck,pck->cp", dyn, dyn) / n)  # (4, P)
+        dyn_ms = np.einsum("pck,pck->cp", dyn, dyn) / n  # (4, P)
         defl_ms = np.einsum("pck,pck->cp", defl, defl) / n
+        defl_mean = defl.sum(axis=2).T / n
+        lifted = _longest_run(dyn <= (1e-6 - self.static)[:, None])  # (P, 4) samples
+        return self._objectives(local, glob, dyn_ms, defl_ms, defl_mean, lifted)
+
+    def _compiled_statistics(self, xs: np.ndarray, windows, t0: float, first: int, end: int):
+        """``_chunk``'s statistics from the compiled kernel (ridesim.optimize.screen_kernel): the
+        same quantities, with no record kept."""
+        from ridesim.optimize.screen_kernel import screen_statistics
+
+        a, b, kt, xi0 = self._designs(xs)
+        c_acc, d_acc = np.einsum("ij,pjk->pik", self.acc_rows, a), np.einsum("ij,pjk->pik", self.acc_rows, b)
+        blocks = np.array([[sx.start, sx.stop, su.start, su.stop] for sx, su in self.blocks], dtype=np.int64)
+        maps = np.ascontiguousarray(np.vstack([self.maps["wheel"], self.maps["wheel_rate"], self.maps["defl"]]))
+        sos = self.wk_sos / self.wk_sos[:, 3:4]
+        i_hit = int(round((self.timing.front_first_s - t0) * self.fs)) - first
+        i_end = int(round((self.timing.rear_last_s - t0) * self.fs)) - first
+        n_win = np.array([max(int(round(w * self.fs)), 1) for w in windows], dtype=np.int64)
+        if (i_hit - n_win).min() < 0 or i_end + n_win.max() > end - first:
+            raise ValueError("the record does not hold the bump's windows")
+        deltas, dyn_ss, defl_ss, defl_sum, lifted = screen_statistics(
+            a, b, xi0, kt, c_acc, d_acc, blocks, self.dt, self.ut, self.ut_mid, np.ascontiguousarray(self.u),
+            np.asarray(self.ct0, dtype=float),
+            maps, self.point_rows, sos, self.i0, first, end, n_win, i_hit, i_end, 1e-6 - self.static)
+        n = self.t.size - self.i0
+        return deltas[:, 0], deltas[:, 1], dyn_ss.T / n, defl_ss.T / n, defl_sum.T / n, lifted
+
+    def _objectives(self, local, glob, dyn_ms, defl_ms, defl_mean, lifted):
+        """Objectives, constraints, lift-off and ok of a chunk from its statistics: the DeltaRms
+        of each point's two windows (P, 4), the mean squares of the dynamic tyre loads and the
+        deflections and the deflections' mean (4 corners, P), the longest lift-off (P, 4 samples)."""
+        points = {pt: {"delta_rms_local": local[:, i], "delta_rms_global": glob[:, i]} for i, pt in enumerate(POINTS)}
+        dyn_rms = np.sqrt(dyn_ms)
         defl_rms = np.sqrt(defl_ms)
         # std from the mean square and the mean (one pass, not np.std's three): the deflection's
         # mean is below its std here, so the difference loses no digits that matter (1e-14)
-        defl_std = np.sqrt(np.maximum(defl_ms - (defl.sum(axis=2).T / n) ** 2, 0.0))
+        defl_std = np.sqrt(np.maximum(defl_ms - defl_mean**2, 0.0))
         axles = {}
         for axle, corners in AXLE_CORNERS.items():
             idx = [CORNERS.index(c) for c in corners]
             axles[axle] = {"rel_dyn_load_rms": np.mean(dyn_rms[idx] / self.static[idx, None], axis=0),
                            "susp_defl_rms_m": np.mean(defl_rms[idx], axis=0),
                            "susp_defl_std_m": np.mean(defl_std[idx], axis=0)}
-        airborne = _longest_run(dyn <= (1e-6 - self.static)[:, None]) / self.fs  # (P, 4)
+        airborne = lifted / self.fs  # (P, 4)
         blocks = {"point": points, "axle": axles}
         objectives = np.stack([blocks[o.kind][o.source][o.metric] for o in OBJECTIVES], axis=1)
         constraints = np.stack([axles[a]["susp_defl_std_m"] - self.limit[a] / 3.0 for a in ("front", "rear")],

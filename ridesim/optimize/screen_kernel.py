@@ -36,26 +36,38 @@ TAYLOR_NORM = 0.5  # the scaled augmented matrix's 1-norm at most this: 0.5^16 /
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def _top_product(x, t, out, m):
+    """out = x[:, :m] t + [0, x[:, m:]] for each lane: the top rows of the product of two
+    augmented matrices [[X, Y], [0, I]] [[T_a, T_b], [0, I]] (x, t, out: m x (m + q) x LANES)."""
+    cols = t.shape[1]
+    for i in range(m):
+        for j in range(cols):
+            for w in range(LANES):
+                out[i, j, w] = x[i, j, w] if j >= m else 0.0
+        for r in range(m):
+            for j in range(cols):
+                for w in range(LANES):
+                    out[i, j, w] += x[i, r, w] * t[r, j, w]
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def _zoh_group(a, b, g0, nd, x_lo, x_hi, u_lo, u_hi, dt, ad, bd):
     """Ad, Bd of one block (states x_lo:x_hi, inputs u_lo:u_hi) of designs g0..g0+LANES-1
-    (rows past nd: copies of the last design) into ad (nx, nx, LANES), bd (nx, nu, LANES)."""
+    (lanes past nd: copies of the last design) into ad (nx, nx, LANES), bd (nx, nu, LANES).
+
+    The top rows [Ad Bd] of exp([[A, B], [0, 0]] dt): the bottom rows of every power and of
+    every product below are [0 I] or [0 0], so only the top rows are formed."""
     m = x_hi - x_lo
-    q = u_hi - u_lo
-    ma = np.empty((m, m, LANES))  # A dt / 2^s and B dt / 2^s, per lane
-    mb = np.empty((m, q, LANES))
+    cols = m + u_hi - u_lo
+    aug = np.empty((m, cols, LANES))  # [A B] dt / 2^s, per lane
     scale_steps = np.zeros(LANES, dtype=np.int64)
     for w in range(LANES):
         p = g0 + min(w, nd - 1)
-        norm = 0.0  # 1-norm of the augmented matrix (its bottom rows are zero)
-        for j in range(m):
+        norm = 0.0  # 1-norm of the augmented matrix
+        for j in range(cols):
             col = 0.0
             for i in range(m):
-                col += abs(a[p, x_lo + i, x_lo + j])
-            norm = max(norm, col * dt)
-        for j in range(q):
-            col = 0.0
-            for i in range(m):
-                col += abs(b[p, x_lo + i, u_lo + j])
+                col += abs(a[p, x_lo + i, x_lo + j] if j < m else b[p, x_lo + i, u_lo + j - m])
             norm = max(norm, col * dt)
         s = 0
         f = dt
@@ -65,77 +77,39 @@ def _zoh_group(a, b, g0, nd, x_lo, x_hi, u_lo, u_hi, dt, ad, bd):
             s += 1
         scale_steps[w] = s
         for i in range(m):
-            for j in range(m):
-                ma[i, j, w] = a[p, x_lo + i, x_lo + j] * f
-            for j in range(q):
-                mb[i, j, w] = b[p, x_lo + i, u_lo + j] * f
-    # Horner: Q_k = I + aug Q_{k+1} / k from Q = I; the bottom rows of every Q are [0 I], so its
-    # top rows [Qa Qb] give aug Q = [A Qa, A Qb + B]
-    qa = np.zeros((m, m, LANES))
-    qb = np.zeros((m, q, LANES))
-    na = np.empty((m, m, LANES))
-    nb = np.empty((m, q, LANES))
+            for j in range(cols):
+                aug[i, j, w] = (a[p, x_lo + i, x_lo + j] if j < m else b[p, x_lo + i, u_lo + j - m]) * f
+    # Horner: Q_k = I + aug Q_{k+1} / k from Q = I (top rows: T = [Q_a Q_b])
+    top = np.zeros((m, cols, LANES))
+    nxt = np.empty((m, cols, LANES))
     for i in range(m):
         for w in range(LANES):
-            qa[i, i, w] = 1.0
+            top[i, i, w] = 1.0
     for k in range(TAYLOR_DEGREE, 0, -1):
+        _top_product(aug, top, nxt, m)
         inv = 1.0 / k
         for i in range(m):
-            for j in range(m):
+            for j in range(cols):
                 for w in range(LANES):
-                    na[i, j, w] = 0.0
-            for j in range(q):
-                for w in range(LANES):
-                    nb[i, j, w] = mb[i, j, w]
-            for r in range(m):
-                for j in range(m):
-                    for w in range(LANES):
-                        na[i, j, w] += ma[i, r, w] * qa[r, j, w]
-                for j in range(q):
-                    for w in range(LANES):
-                        nb[i, j, w] += ma[i, r, w] * qb[r, j, w]
-        for i in range(m):
-            for j in range(m):
-                for w in range(LANES):
-                    qa[i, j, w] = na[i, j, w] * inv
-            for w in range(LANES):
-                qa[i, i, w] += 1.0
-            for j in range(q):
-                for w in range(LANES):
-                    qb[i, j, w] = nb[i, j, w] * inv
-    # squaring, lane by lane as far as its own scaling: [Ad Bd]^2 = [Ad Ad, Ad Bd + Bd]
-    top = 0
+                    top[i, j, w] = nxt[i, j, w] * inv + (1.0 if i == j else 0.0)
+    # squaring, each lane as often as it was scaled: [Ad Bd]^2 = [Ad Ad, Ad Bd + Bd]
+    most = 0
     for w in range(LANES):
-        top = max(top, scale_steps[w])
-    for t in range(top):
+        most = max(most, scale_steps[w])
+    for step in range(most):
+        _top_product(top, top, nxt, m)
         for i in range(m):
-            for j in range(m):
+            for j in range(cols):
                 for w in range(LANES):
-                    na[i, j, w] = 0.0
-            for j in range(q):
-                for w in range(LANES):
-                    nb[i, j, w] = qb[i, j, w]
-            for r in range(m):
-                for j in range(m):
-                    for w in range(LANES):
-                        na[i, j, w] += qa[i, r, w] * qa[r, j, w]
-                for j in range(q):
-                    for w in range(LANES):
-                        nb[i, j, w] += qa[i, r, w] * qb[r, j, w]
-        for w in range(LANES):
-            if t < scale_steps[w]:
-                for i in range(m):
-                    for j in range(m):
-                        qa[i, j, w] = na[i, j, w]
-                    for j in range(q):
-                        qb[i, j, w] = nb[i, j, w]
+                    if step < scale_steps[w]:
+                        top[i, j, w] = nxt[i, j, w]
     for i in range(m):
-        for j in range(m):
+        for j in range(cols):
             for w in range(LANES):
-                ad[x_lo + i, x_lo + j, w] = qa[i, j, w]
-        for j in range(q):
-            for w in range(LANES):
-                bd[x_lo + i, u_lo + j, w] = qb[i, j, w]
+                if j < m:
+                    ad[x_lo + i, x_lo + j, w] = top[i, j, w]
+                else:
+                    bd[x_lo + i, u_lo + j - m, w] = top[i, j, w]
 
 
 @njit(cache=True, nogil=True, fastmath=FASTMATH)
@@ -292,16 +266,14 @@ def screen_statistics(a, b, xi0, kt, c_acc, d_acc, blocks, dt, ut, ut_mid, road,
                     for i in range(x_lo, x_hi):
                         for w in range(LANES):
                             xn[i, w] = 0.0
-                        for j in range(x_lo, x_hi):
-                            for w in range(LANES):
-                                xn[i, w] += ad[i, j, w] * x[j, w]
                         for j in range(u_lo, u_hi):
                             uj = ut_mid[k, j]
                             for w in range(LANES):
                                 xn[i, w] += bd[i, j, w] * uj
-                for i in range(nx):
-                    for w in range(LANES):
-                        x[i, w] = xn[i, w]
+                        for j in range(x_lo, x_hi):
+                            for w in range(LANES):
+                                xn[i, w] += ad[i, j, w] * x[j, w]
+                x, xn = xn, x
         # each window's running RMS: its largest mean square over the bump (the root and the
         # division are monotonic, so taken once), less its first; not finite where a_w is not
         for r in range(4):

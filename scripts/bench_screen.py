@@ -12,10 +12,11 @@ the plain study-scale run, and IGD+ against the union front of every run in the 
   plus the plain run at the small budget (what the screen adds) and a 30 s budget (50 x 10).
 
 Throughput of the linear model itself (``--throughput [N]``, default 10^5 designs): seconds for
-N random designs in the 0.5-2 box through LinearScreen.evaluate with the direct recursion of
-the states (``recursion="direct"``, the screen's recursion before the modal one, the reference)
-and with the modal recursion (the default), per 10^5 designs, their ratio, and the largest
-relative difference in f1..f12 between them.
+N random designs in the 0.5-2 box through LinearScreen.evaluate with the compiled kernel (the
+default, ``recursion="compiled"``; its first call, which compiles it or loads it from numba's
+cache, is timed apart) and with the numpy modal recursion (``recursion="modal"``, the
+reference), back to back, per 10^5 designs, their ratio, the largest relative difference in
+f1..f12 between them, and the load average (the machine is shared).
 
 Run: python scripts/bench_screen.py [--seeds 1,2] [--workers 2] [--out DIR] [--quick]
 (about 15 min on 2 cores; --quick: tiny budgets, to try the script). With --out, a run already
@@ -72,28 +73,38 @@ def run(spec: OptimisationSpec, folder: Path, screen: str, pop: int, gens: int, 
 
 
 def throughput(spec: OptimisationSpec, n: int) -> None:
-    """Seconds for ``n`` designs, direct recursion against modal; both on the same machine, back to back."""
+    """Seconds for ``n`` designs, compiled kernel against the numpy modal recursion (the
+    reference); both on the same machine, back to back."""
+    import os
+
     from ridesim.optimize.screen import LinearScreen
 
     xs = np.random.default_rng(0).uniform(0.5, 2.0, (n, 4))
     got, seconds = {}, {}
-    for recursion in ("direct", "modal"):
+    print(f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)
+    for recursion, label in (("compiled", "compiled kernel"), ("modal", "numpy modal (reference)")):
         screen = LinearScreen(spec, recursion=recursion)
-        screen.evaluate(xs[:64])  # warm: work arrays, imports
         t0 = time.perf_counter()
+        screen.evaluate(xs[:64])  # warm: work arrays, imports, the kernel compiled or loaded from its cache
+        if recursion == "compiled":
+            print(f"compiled kernel: first call {time.perf_counter() - t0:.1f} s (compiling, or loading numba's "
+                  "cache)", flush=True)
+        t0, c0 = time.perf_counter(), time.process_time()
         got[recursion] = screen.evaluate(xs)
         seconds[recursion] = time.perf_counter() - t0
-        print(f"{recursion:6s} recursion: {n:,} designs in {seconds[recursion]:.1f} s "
-              f"({seconds[recursion] * 1e5 / n:.1f} s per 10^5)", flush=True)
-    print(f"modal against direct (the reference): {seconds['direct'] / seconds['modal']:.2f}x faster")
-    rel = np.abs(got["modal"].objectives / got["direct"].objectives - 1).max()
-    print(f"largest relative difference in f1..f12, modal against direct: {rel:.1e}")
+        cpu = time.process_time() - c0  # all of the process's threads (BLAS's too)
+        print(f"{label}: {n:,} designs in {seconds[recursion]:.1f} s "
+              f"({seconds[recursion] * 1e5 / n:.1f} s per 10^5; {cpu * 1e5 / n:.1f} s of CPU)", flush=True)
+    print(f"compiled against numpy modal: {seconds['modal'] / seconds['compiled']:.1f}x faster")
+    rel = np.abs(got["compiled"].objectives / got["modal"].objectives - 1).max()
+    print(f"largest relative difference in f1..f12, compiled against numpy modal: {rel:.1e}")
+    print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--throughput", type=int, nargs="?", const=100_000, default=None, metavar="N",
-                        help="only time the linear model on N designs (default 10^5), direct against modal")
+                        help="only time the linear model on N designs (default 10^5), compiled against numpy modal")
     parser.add_argument("--seeds", default="1,2", help="seeds of the small budgets")
     parser.add_argument("--study-seeds", default="1", help="seeds of the study-scale pair (about 12 min each)")
     parser.add_argument("--workers", type=int, default=2)

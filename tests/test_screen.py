@@ -304,3 +304,26 @@ def test_compiled_kernel_is_the_numpy_reference(spec, screen, modal, monkeypatch
 def test_compiled_kernel_refuses_an_unknown_recursion(spec):
     with pytest.raises(ValueError, match="compiled"):
         LinearScreen(spec, recursion="numba")
+
+
+def test_compiled_kernel_runs_an_unsplit_car(screen, monkeypatch):
+    # a split that couples (the original coordinates): the screen runs one block of all 14 states
+    # and 8 inputs, as for an asymmetric car; the same numbers as the split car, compiled or modal
+    import copy
+
+    from ridesim.optimize import screen as screen_module
+
+    split = (np.eye(14), np.eye(8), [(slice(0, 8), slice(0, 4)), (slice(8, 14), slice(4, 8))])
+    monkeypatch.setattr(screen_module, "_symmetric_split", lambda: split)
+    whole = copy.copy(screen)
+    whole._basis()
+    whole._buffers = {}
+    assert whole.blocks == [(slice(0, 14), slice(0, 8))]
+    xs = np.random.default_rng(22).uniform(0.5, 2.0, (70, 4))
+    want = screen.evaluate(xs)
+    got = whole.evaluate(xs)
+    whole.recursion = "modal"
+    for other in (got, whole.evaluate(xs)):
+        np.testing.assert_allclose(other.objectives, want.objectives, rtol=1e-9)
+        np.testing.assert_allclose(other.constraints, want.constraints, rtol=1e-9, atol=1e-15)
+        np.testing.assert_array_equal(other.airborne_s, want.airborne_s)

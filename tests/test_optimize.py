@@ -156,7 +156,10 @@ def test_study_scale_benchmark(tmp_path):
 def test_extra_design_variables_act_on_the_car():
     from ridesim.optimize import evaluate_designs
 
-    spec = OptimisationSpec(load_vehicle("baseline"), variables=("front_spring", "tyre_stiffness", "twist_beam"))
+    # on the cam: each new tyre stiffness would need its own ring map on the bump (30-40 s each), and
+    # whether a variable reaches the car does not depend on the enveloping
+    spec = OptimisationSpec(load_vehicle("baseline"), config=SimConfig(speed_kmh=30.0, tyre_model="cam"),
+                            variables=("front_spring", "tyre_stiffness", "twist_beam"))
     soft, stiff = evaluate_designs(spec, [[1.0, 0.7, 1.0], [1.0, 1.5, 2.0]])
     assert soft.ok and stiff.ok, (soft.error, stiff.error)
     assert stiff.objectives["f9"] != soft.objectives["f9"]  # tyre stiffness changes the tyre loads
@@ -165,7 +168,9 @@ def test_extra_design_variables_act_on_the_car():
     assert v.rear.twist_beam_torsion_n_m_per_rad == pytest.approx(4000.0)
 
 
-@pytest.mark.parametrize("algorithm", ["nsga3", "unsga3"])
+# U-NSGA-III is NSGA-III with another mating selection on the same reference directions: nsga3 in the
+# default suite, unsga3 with -m slow
+@pytest.mark.parametrize("algorithm", ["nsga3", pytest.param("unsga3", marks=pytest.mark.slow)])
 def test_reference_direction_algorithms_run(tmp_path, algorithm):
     summary = run_optimization(OptimisationSpec(load_vehicle("baseline")),
                                Settings(pop=12, gens=2, algorithm=algorithm, seed=2, workers=2), tmp_path,

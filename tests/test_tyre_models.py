@@ -87,20 +87,37 @@ def test_tendon_tyre_elements_are_the_law_in_mujoco(vehicle):
     assert m.nu == 1 + 4 * 2  # drive, and per corner the linear element and bottoming
 
 
-def test_long_smooth_wave_same_response_in_every_road_following_model(vehicle):
-    """A 10 m, 20 mm wave is far longer than the contact patch: every model must feel the road
-    itself, so the point accelerations agree within 3 %."""
+@pytest.fixture(scope="module")
+def long_wave_rms(vehicle):
+    """The point accelerations' RMS on a 10 m, 20 mm half-sine wave, per tyre model (run once each)."""
     road = ridesim.build_road("bump", iso_class="none", bump_shape="half_sine", bump_base_m=10.0,
                               bump_height_m=0.02)
     rms = {}
-    for model in ROAD_FOLLOWING:
-        res = ridesim.simulate(vehicle, road, 40.0, tyre_model=model)
-        assert res.ok, res.error
-        rms[model] = {p: float(np.sqrt(np.mean(res.signals[f"{p}_az"] ** 2))) for p in POINTS}
-    for model, values in rms.items():
-        print(model, {p: round(v, 4) for p, v in values.items()})
-        for p in POINTS:
-            assert values[p] == pytest.approx(rms["point"][p], rel=0.03), (model, p)
+
+    def of(model):
+        if model not in rms:
+            res = ridesim.simulate(vehicle, road, 40.0, tyre_model=model)
+            assert res.ok, res.error
+            rms[model] = {p: float(np.sqrt(np.mean(res.signals[f"{p}_az"] ** 2))) for p in POINTS}
+        return rms[model]
+
+    return of
+
+
+# the ring map of a 10 m wave and the rig's roll over it cost minutes: those models run with -m slow
+# (by default test_tyre_rig's long wave checks the ring's effective road is the road on a long wave)
+WAVE_SLOW = ("rig", "ringmap", "ringmap1")
+
+
+@pytest.mark.parametrize("model", [pytest.param(m, marks=pytest.mark.slow) if m in WAVE_SLOW else m
+                                   for m in ROAD_FOLLOWING if m != "point"])
+def test_long_smooth_wave_same_response_in_every_road_following_model(long_wave_rms, model):
+    """A 10 m, 20 mm wave is far longer than the contact patch: every model must feel the road
+    itself, so the point accelerations agree within 3 % (of the point follower's)."""
+    values, reference = long_wave_rms(model), long_wave_rms("point")
+    print(model, {p: round(v, 4) for p, v in values.items()})
+    for p in POINTS:
+        assert values[p] == pytest.approx(reference[p], rel=0.03), (model, p)
 
 
 @pytest.mark.parametrize("model", ROAD_FOLLOWING)

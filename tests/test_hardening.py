@@ -121,7 +121,11 @@ def test_road_command_lines_exit_0_or_2(tmp_path_factory, args):
     assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
 
 
-@pytest.mark.parametrize("case", ["all_soft", "all_stiff", "soft_tyres", "speed_120", "cleat_150mm"])
+# the cases on the study's bump share the default tyre's ring map; a new tyre or obstacle needs its own
+# (40-80 s): soft_tyres and cleat_150mm run with -m slow (test_tyre_models' 100 mm cleat still runs or
+# fails cleanly on every tyre model by default)
+@pytest.mark.parametrize("case", ["all_soft", "all_stiff", pytest.param("soft_tyres", marks=pytest.mark.slow),
+                                  "speed_120", pytest.param("cleat_150mm", marks=pytest.mark.slow)])
 def test_extreme_but_legal_designs_run_or_fail_cleanly(case):
     factors = {"all_soft": 0.5, "all_stiff": 2.0}.get(case)
     scale = {n: factors for n in ("front_spring", "rear_spring", "front_damper", "rear_damper")} if factors else {}
@@ -176,13 +180,16 @@ def test_reproducible_runs_and_rerun_from_summary(tmp_path):
         assert s["versions"]["mujoco"] and s["sim"]["config"] == summaries[0]["sim"]["config"]
 
 
-def test_serial_and_parallel_sweeps_are_identical(tmp_path):
-    for jobs in ("1", "2"):
-        r = _ridesim("sweep", "--speeds", "40,60", "--jobs", jobs, "--out", str(tmp_path / jobs))
-        assert r.returncode == 0, r.stderr
-    for folder in ("v040.0kmh", "v060.0kmh"):
+def test_serial_and_parallel_sweeps_are_identical(tmp_path_factory, tmp_path):
+    from helpers.report_folders import COMMANDS, result_folder
+
+    parallel = result_folder(tmp_path_factory, "sweep")  # the session's sweep: 30 and 40 km/h on 2 processes
+    assert COMMANDS["sweep"][0][-2:] == ("--jobs", "2")
+    r = _ridesim("sweep", "--speeds", "30,40", "--jobs", "1", "--out", str(tmp_path / "1"))
+    assert r.returncode == 0, r.stderr
+    for folder in ("v030.0kmh", "v040.0kmh"):
         a = read_signals(tmp_path / "1" / folder / "signals.parquet")
-        b = read_signals(tmp_path / "2" / folder / "signals.parquet")
+        b = read_signals(parallel / folder / "signals.parquet")
         assert all(np.array_equal(a[k], b[k]) for k in a)
 
 

@@ -138,7 +138,8 @@ def test_small_inputs_match_mujoco(lin, case, speed):
     if case == "class_B":
         road = make_course("random", iso_class="B", length_m=400)
     else:
-        road = make_course("bump", iso_class="none", bump=obstacle("half_sine", height_m=0.01))
+        # 0.5 m long, test_screen's linear case: one ring map of the tyre on it for the session
+        road = make_course("bump", iso_class="none", bump=obstacle("half_sine", height_m=0.01, base_m=0.5))
     cfg = SimConfig(speed_kmh=speed, start="static", lead_s=1.0)  # the linear response below starts at rest
     res = simulate(car.vehicle, road, cfg, car=car)
     assert res.ok, res.error

@@ -142,7 +142,8 @@ def test_cleat_engages_the_jounce_bumper_without_a_spike_above_its_curve():
     """A 100 mm cleat at 40 km/h: every corner's bumper engages and its force stays on its curve
     (2 mm of travel allowed for the hinge's linearised gear)."""
     v = load_vehicle("baseline_curves")
-    road = RoadSpec(course="bump", bump_shape="cleat", bump_height_m=0.1).build()
+    # test_tyre_models' 100 mm cleat (base 100 mm): one ring map of the tyre on it for the session
+    road = RoadSpec(course="bump", bump_shape="cleat", bump_height_m=0.1, bump_base_m=0.1).build()
     r = simulate(v, road, SimConfig(speed_kmh=40.0))
     assert r.ok, r.error
     for c in CORNERS:

@@ -120,7 +120,10 @@ def optimisation(tmp_path_factory):
     return out
 
 
-@pytest.mark.parametrize("name", ["evaluations.sqlite", "checkpoint.npz", "study.json"])
+# a finished run's manifest refuses each damaged file by the same code: the store (whose damage SQLite
+# may not see) and the checkpoint in the default suite, study.json too with -m slow
+@pytest.mark.parametrize("name", ["evaluations.sqlite", "checkpoint.npz",
+                                  pytest.param("study.json", marks=pytest.mark.slow)])
 def test_resume_refuses_damaged_optimiser_files(optimisation, tmp_path, name):
     for label, broken in damaged_copies(optimisation / name, tmp_path):
         folder = broken.parent

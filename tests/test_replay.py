@@ -1,10 +1,12 @@
 """Rerun replay: entity paths, frame count and signal values read back from the .rrd."""
 
+import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from helpers.report_folders import result_folder
 from helpers.rrd import read_rrd, recording_ids
 
 from ridesim.io.readers import read_signals
@@ -45,16 +47,15 @@ def test_recording_has_the_run(run_dir):
     assert (x[-1] - x[0]) / (t[-1] - t[0]) == pytest.approx(30 / 3.6, rel=0.01)
 
 
-def test_sweep_replay_one_recording_per_speed(tmp_path):
+def test_sweep_replay_one_recording_per_speed(tmp_path_factory, tmp_path):
     sweep = tmp_path / "sw"
-    r = subprocess.run([sys.executable, "-m", "ridesim", "sweep", "--speeds", "30,50", "--jobs", "2",
-                        "--out", str(sweep)], capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    # the session's sweep (30 and 40 km/h, tests/helpers/report_folders.py), copied: not a sweep of its own
+    shutil.copytree(result_folder(tmp_path_factory, "sweep"), sweep)
     r = subprocess.run([sys.executable, "-m", "ridesim", "replay", str(sweep), "--save", str(tmp_path / "rrd")],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     files = sorted((tmp_path / "rrd").glob("*.rrd"))
-    assert [f.name for f in files] == ["v030.0kmh.rrd", "v050.0kmh.rrd"]
+    assert [f.name for f in files] == ["v030.0kmh.rrd", "v040.0kmh.rrd"]
     ids = [recording_ids(f)[0] for f in files]
     assert ids[0][0] == ids[1][0] == "ridesim-sweep-sw"  # common application id
     assert ids[0][1] != ids[1][1]

@@ -137,13 +137,18 @@ def test_contact_coupling_runs_and_refuses_rough_roads(vehicle):
         simulate(vehicle, make_course("bump"), SimConfig(tyre_model="contact"))
 
 
-def test_sweep_writes_the_contract(tmp_path):
+def test_sweep_writes_the_contract(tmp_path_factory, tmp_path):
+    import shutil
+
+    from helpers.report_folders import COMMANDS, result_folder
+
+    # the session's sweep (30 and 40 km/h on 2 processes), copied: the re-run below changes it
     out = tmp_path / "sw"
-    cmd = [sys.executable, "-m", "ridesim", "sweep", "--speeds", "30,60", "--jobs", "2", "--out", str(out)]
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    assert r.returncode == 0, r.stderr
+    shutil.copytree(result_folder(tmp_path_factory, "sweep"), out)
+    cmd = [sys.executable, "-m", "ridesim", *COMMANDS["sweep"][0], "--out", str(out)]
+    assert COMMANDS["sweep"][0] == ("sweep", "--speeds", "30,40", "--jobs", "2")
     rows = read_csv(out / "sweep.csv")
-    assert [float(r["speed_kmh"]) for r in rows] == [30.0, 60.0]
+    assert [float(r["speed_kmh"]) for r in rows] == [30.0, 40.0]
     assert all(f"f{i}" in rows[0] for i in range(1, 13))
     for row in rows:
         folder = out / row["folder"]

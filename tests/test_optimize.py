@@ -72,6 +72,9 @@ def test_comparison_matches_a_rerun_of_the_compromise(local_run, tmp_path):
     assert summary["vehicle"]["front"]["spring_rate_n_per_m"] == pytest.approx(float(rows["front_spring"]["after"]))
 
 
+# a second Dask cluster and optimisation: by default test_hardening's test_dask_worker_killed_mid_run
+# checks a Dask optimisation's result equals the local one's
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore")
 def test_dask_cluster_gives_the_same_result(local_run, tmp_path):
     from distributed import LocalCluster

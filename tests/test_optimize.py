@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 import pytest
+from helpers.dask import on_local_cluster
 from helpers.kill import kill_after
 from typer.testing import CliRunner
 
@@ -77,11 +78,7 @@ def test_comparison_matches_a_rerun_of_the_compromise(local_run, tmp_path):
 @pytest.mark.slow
 @pytest.mark.filterwarnings("ignore")
 def test_dask_cluster_gives_the_same_result(local_run, tmp_path):
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
-        optimize(tmp_path / "dask", "--scheduler", cluster.scheduler_address)
+    on_local_cluster(optimize, tmp_path / "dask")
     assert read_csv(tmp_path / "dask" / "pareto.csv") == read_csv(local_run / "pareto.csv")
     assert json.loads((tmp_path / "dask" / "best.json").read_text())["best"] == \
         json.loads((local_run / "best.json").read_text())["best"]

@@ -9,6 +9,7 @@ import sys
 
 import numpy as np
 import pytest
+from helpers.dask import on_local_cluster
 from helpers.kill import kill_after
 from typer.testing import CliRunner
 
@@ -148,11 +149,7 @@ def test_kill_in_the_linkage_stage_and_resume(staged, tmp_path):
 @pytest.mark.slow  # a Dask cluster and a third run: about 30 s on the loaded 2-core machine
 @pytest.mark.filterwarnings("ignore")
 def test_dask_gives_the_same_three_stages(staged, tmp_path):
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
-        optimize(tmp_path / "dask", "--scheduler", cluster.scheduler_address)
+    on_local_cluster(optimize, tmp_path / "dask")
     assert read_csv(tmp_path / "dask" / "pareto.csv") == read_csv(staged / "pareto.csv")
     dask, local = (json.loads((f / "best.json").read_text()) for f in (tmp_path / "dask", staged))
     for key in ("best", "baseline", "indicator", "pareto_size", "feasible_pareto_size"):

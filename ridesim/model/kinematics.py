@@ -51,16 +51,19 @@ def arm_dof(m: mujoco.MjModel, vehicle: Vehicle, corner: str) -> int:
     return int(m.joint(corner_part(corner, suspension_of(vehicle, CORNER_AXLE[corner]).arm)).dofadr[0])
 
 
-def _corner_motion(m, d, vehicle, corner) -> np.ndarray:
+def loop_rows(m, d, vehicle, corner) -> list[int]:
+    """The constraint rows of ``d`` (after mj_forward) that close one corner's loops."""
+    suspension = suspension_of(vehicle, CORNER_AXLE[corner])
+    eq_ids = {m.equality(corner_part(corner, e)).id for e in suspension.loop_equalities}
+    return [i for i in range(d.nefc)
+            if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY and d.efc_id[i] in eq_ids]
+
+
+def corner_motion(m, d, vehicle, corner) -> np.ndarray:
     """Generalised velocity of one corner per unit wheel-centre rise (body held fixed)."""
     suspension = suspension_of(vehicle, CORNER_AXLE[corner])
     dofs = corner_dofs(m, vehicle, corner)
-    eq_ids = {m.equality(corner_part(corner, e)).id for e in suspension.loop_equalities}
-    rows = [
-        i
-        for i in range(d.nefc)
-        if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY and d.efc_id[i] in eq_ids
-    ]
+    rows = loop_rows(m, d, vehicle, corner)
     if rows:
         jac = d.efc_J.reshape(d.nefc, m.nv)[np.ix_(rows, dofs)]
         _, s, vt = np.linalg.svd(jac)
@@ -91,7 +94,7 @@ def ratios_at(m: mujoco.MjModel, vehicle: Vehicle, qpos: np.ndarray, corner: str
     d = mujoco.MjData(m)
     d.qpos[:] = qpos
     mujoco.mj_forward(m, d)
-    q = _corner_motion(m, d, vehicle, corner)
+    q = corner_motion(m, d, vehicle, corner)
     if "tendon" in (suspension.spring.kind, suspension.damper.kind):
         # tendon velocities for qvel = q are the tendon Jacobian times q
         d.qvel[:] = q

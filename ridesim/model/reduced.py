@@ -6,10 +6,9 @@ no constraint rows: a carrier body (knuckle, arms and strut lumped) on one hinge
 wheel. Its laws are taken from the linkage of the same car, sampled along its travel with the
 body held (``sample_linkage``), and fitted (``fit_corner``):
 
-- the hinge: the axis that best fits the knuckle's motion over the travel, started from the
-  knuckle's instantaneous screw axis at the design pose (a hinge there moves every knuckle
-  point with the linkage's velocity, up to the screw's small pitch): least squares over the
-  wheel centre's path and the wheel's camber, 1 mrad of camber weighted as 1 mm of path;
+- the hinge: the axis that best fits the wheel centre's path and the wheel's camber over the
+  travel (least squares, weighted by PATH_WEIGHTS and CAMBER_WEIGHT_M_PER_RAD; the rise is the
+  travel by construction), the best of three starts (``_fit_axis``);
 - the spring and the damper: spatial tendons between a body point and a carrier point fitted so
   that the tendon's length follows the linkage's spring (damper) length over the travel, which
   gives the installation ratio and its change with travel (the wheel rate's preload term with
@@ -22,8 +21,9 @@ body held (``sample_linkage``), and fitted (``fit_corner``):
   roll inertia where the body carries the corner (on a 2 m lever, tens of kg m^2).
 
 What is not reproduced, by construction: the knuckle's screw pitch (its translation along
-the axis), the curvature of the paths beyond what one circle gives, and the links' own
-rotations beyond the energy they carry. ``CornerLaws.path_error`` reports the remainder.
+the axis), the curvature of the paths beyond what one circle gives, the camber where it does
+not follow the path's circle, and the links' own rotations beyond the energy they carry.
+``CornerLaws.path_error`` reports the remainder.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from ridesim.model.kinematics import _corner_motion, ratios_at
+from ridesim.model.kinematics import corner_dofs, corner_motion, loop_rows, ratios_at
 from ridesim.model.suspensions import suspension_of
 from ridesim.names import CORNER_AXLE, HUB, WHEEL, corner_part
 
@@ -71,18 +71,11 @@ class LinkageSamples:
     knuckle_twist: tuple[np.ndarray, np.ndarray]  # (omega, velocity of the hub) per unit rise at the design pose
 
 
-def _loop_rows(m, d, vehicle, corner) -> np.ndarray:
-    linkage = suspension_of(vehicle, CORNER_AXLE[corner])
-    eq_ids = {m.equality(corner_part(corner, e)).id for e in linkage.loop_equalities}
-    return np.array([i for i in range(d.nefc) if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-                     and d.efc_id[i] in eq_ids], dtype=int)
-
-
 def _project(m, d, vehicle, corner, dofs) -> None:
     """Close the corner's loops again (Gauss-Newton on the equality residuals, its own joints only)."""
     for _ in range(20):
         mujoco.mj_forward(m, d)
-        rows = _loop_rows(m, d, vehicle, corner)
+        rows = np.array(loop_rows(m, d, vehicle, corner), dtype=int)
         if rows.size == 0 or np.max(np.abs(d.efc_pos[rows])) < PROJECTION_TOL:
             return
         jac = d.efc_J.reshape(d.nefc, m.nv)[np.ix_(rows, dofs)]
@@ -94,11 +87,9 @@ def _project(m, d, vehicle, corner, dofs) -> None:
 
 def sample_linkage(m: mujoco.MjModel, vehicle, corner: str, jounce_m: float, rebound_m: float) -> LinkageSamples:
     """Walk one corner of the compiled linkage ``m`` of ``vehicle`` (its linkage tier; the model
-    at its design pose qpos0) from the design
-    pose up to ``jounce_m`` and down to ``rebound_m`` of wheel-centre travel, closing its loops
-    after every step, and record the wheel's pose and the spring and damper lengths."""
-    from ridesim.model.kinematics import corner_dofs
-
+    at its design pose qpos0) from the design pose up to ``jounce_m`` and down to ``rebound_m`` of
+    wheel-centre travel, closing its loops after every step, and record the wheel's pose and the
+    spring and damper lengths."""
     linkage = suspension_of(vehicle, CORNER_AXLE[corner])
     dofs = corner_dofs(m, vehicle, corner)
     hub_site = m.site(corner_part(corner, HUB)).id
@@ -118,7 +109,7 @@ def sample_linkage(m: mujoco.MjModel, vehicle, corner: str, jounce_m: float, reb
         mujoco.mj_forward(m, d)
         side = []
         for _ in range(int(np.ceil(reach / TRAVEL_STEP_M))):
-            q = _corner_motion(m, d, vehicle, corner)  # per unit wheel rise
+            q = corner_motion(m, d, vehicle, corner)  # per unit wheel rise
             z_before = float(d.site_xpos[hub_site][2])
             target = z0 + sign * (len(side) + 1) * TRAVEL_STEP_M
             mujoco.mj_integratePos(m, d.qpos, q, target - z_before)
@@ -224,6 +215,12 @@ def _fit_axis(s: LinkageSamples, i0: int) -> tuple[np.ndarray, np.ndarray, np.nd
     return point, axis, angles
 
 
+def _tendon_lengths(upper, lower, point, axis, angles) -> np.ndarray:
+    """Length of a tendon from the body point ``upper`` to the carrier point ``lower`` at each angle."""
+    moved = point + _rotate(axis, angles, np.tile(lower - point, (angles.size, 1)))
+    return np.linalg.norm(moved - upper, axis=1)
+
+
 def _ratio_and_slope(lengths: np.ndarray, travel: np.ndarray, i: int) -> np.ndarray:
     """(ratio -dL/dz, its slope) at sample ``i`` by central differences."""
     h = 0.5 * (travel[i + 1] - travel[i - 1])
@@ -246,19 +243,13 @@ def _fit_tendon(upper: np.ndarray, lower: np.ndarray, lengths: np.ndarray, point
     start = np.concatenate([upper, lower])
 
     def residual(x):
-        moved = point + _rotate(axis, angles, np.tile(x[3:] - point, (angles.size, 1)))
-        length = np.linalg.norm(moved - x[:3], axis=1)
+        length = _tendon_lengths(x[:3], x[3:], point, axis, angles)
         exact = (_ratio_and_slope(length, travel, i0) - tangent) * [1.0, RIDE_TRAVEL_M]
         return np.concatenate([(length - length[i0] - target)[inside], TANGENT_WEIGHT * exact,
                                TENDON_PULL * (x - start)])
 
     x = least_squares(residual, start, method="lm").x
     return x[:3], x[3:]
-
-
-def _tendon_rates(upper, lower, point, axis, angles, travel) -> np.ndarray:
-    moved = point + _rotate(axis, angles, np.tile(lower - point, (angles.size, 1)))
-    return -np.gradient(np.linalg.norm(moved - upper, axis=1), travel)
 
 
 def fit_corner(s: LinkageSamples, spring_points: tuple[np.ndarray, np.ndarray],
@@ -275,12 +266,10 @@ def fit_corner(s: LinkageSamples, spring_points: tuple[np.ndarray, np.ndarray],
                                          ("damper", damper_points, s.damper_length)):
         tendons[key] = _fit_tendon(np.asarray(upper, float), np.asarray(lower, float), lengths, point, axis, angles,
                                    i0, s.travel_m, inside)
-    # masses at the design pose: a carrier point r moves with v = omega x (r - point) per unit rise
+    # masses at the design pose: a carrier point r moves with v = gain axis x (r - point) per unit rise
     hub = s.hub[i0]
     gain = float(np.gradient(angles, s.travel_m)[i0])  # hinge angle per wheel rise
-    omega = axis * gain
-    v_hub = np.cross(omega, hub - point)
-    mass = s.corner_mass_kg - wheel_mass_kg
+    v_hub = np.cross(axis * gain, hub - point)
     # the masses, as a lumped unsprung mass and its sprung share: the carrier (its centre of mass
     # on the line from the axis to the wheel centre, at a share s of the lever, so it moves at s
     # per unit wheel rise) and a part of the parts' mass held by the body, m_c s = W - m_w and
@@ -297,8 +286,7 @@ def fit_corner(s: LinkageSamples, spring_points: tuple[np.ndarray, np.ndarray],
     held_com = s.parts_com.copy()
     if held > 1e-9:
         held_com[0] = (parts * s.parts_com[0] - mass * com[0]) / held
-    inertia_floor = 1e-3 * max(mass, 1e-3)  # a carrier of about 3 cm gyration radius
-    inertia = inertia_floor
+    inertia = 1e-3 * max(mass, 1e-3)  # small: a carrier of about 3 cm gyration radius
     kinetic_error = float(mass * share**2 * (v_hub @ v_hub) - kinetic_rest)
     # the remaining errors over the travel
     hub_r, spin_r, _ = _hinge_pose(np.concatenate([point, axis]), s, i0)
@@ -311,7 +299,7 @@ def fit_corner(s: LinkageSamples, spring_points: tuple[np.ndarray, np.ndarray],
               "kinetic_mass_kg": kinetic_error + inertia * gain**2}
     for key, lengths in (("spring", s.spring_length), ("damper", s.damper_length)):
         linkage = -np.gradient(lengths, s.travel_m)
-        reduced = _tendon_rates(*tendons[key], point, axis, angles, s.travel_m)
+        reduced = -np.gradient(_tendon_lengths(*tendons[key], point, axis, angles), s.travel_m)
         # relative to the ratio at the design pose, over the travel
         errors[f"{key}_ratio"] = float(np.max(np.abs(reduced - linkage)[inside]) / abs(linkage[i0]))
     (su, sl), (du, dl) = tendons["spring"], tendons["damper"]

@@ -55,7 +55,7 @@ def write_results(out: Path, spec, settings, evals, baseline, history, every, co
     from (default: every feasible one)."""
     from ridesim.plots.optimisation import optimisation_plots
 
-    feasible = [e for e in evals if e.ok and all(e.constraints[c] <= 0 for c in CONSTRAINT_NAMES)]
+    feasible = [e for e in evals if e.feasible]
     chosen = feasible if candidates is None else candidates(feasible)
     rows = []
     for e in evals:

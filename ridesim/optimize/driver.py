@@ -49,7 +49,6 @@ from ridesim.optimize.store import EvalStore, Evaluation
 from ridesim.optimize.tiers import (
     Tiers,
     explored_front,
-    feasible,
     model_tiers,
     nondominated_designs,
     stage_designs,
@@ -447,7 +446,7 @@ def _linkage_stage(tiers: Tiers, settings, out: Path, xs: np.ndarray, baseline: 
     summary["indicator"] = front_indicator(linked, linked[0], linkage.objectives, pareto_set=pareto)
     summary["indicator"]["designs"] = ("every feasible linkage evaluation of the run: the baseline, the Pareto set "
                                        "and the explored front (pareto_set_*: the final population's)")
-    explore_pareto = [e for e in reduced[1 : 1 + len(xs)] if feasible(e)]
+    explore_pareto = [e for e in reduced[1 : 1 + len(xs)] if e.feasible]
     explore_best = explore_pareto[compromise(explore, settings, explore_pareto)].x if explore_pareto else None
     best_x = list(summary["best"]["factors"].values()) if summary["best"] else None
     indicator = front_indicator(explored, baseline, explore.objectives, pareto_set=reduced[1 : 1 + len(xs)])

@@ -14,6 +14,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from ridesim.errors import InputError
+from ridesim.names import CONSTRAINT_NAMES
 
 COLUMNS = {"evaluations": ["key", "x", "ok", "error", "objectives", "constraints", "wall_s", "created"],
            "sessions": ["id", "started", "finished", "simulations"]}
@@ -30,6 +31,11 @@ class Evaluation:
     objectives: dict[str, float]
     constraints: dict[str, float]
     wall_s: float = 0.0
+
+    @property
+    def feasible(self) -> bool:
+        """Simulated and within both travel constraints."""
+        return self.ok and all(self.constraints[c] <= 0 for c in CONSTRAINT_NAMES)
 
 
 def _number(v) -> bool:

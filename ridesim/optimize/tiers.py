@@ -81,11 +81,6 @@ def model_tiers(spec: OptimisationSpec, explore_timestep_s: float | None = None)
     return Tiers(replace(spec, config=config), result)
 
 
-def feasible(e: Evaluation) -> bool:
-    """Simulated and within both travel constraints."""
-    return e.ok and all(e.constraints[c] <= 0 for c in CONSTRAINT_NAMES)
-
-
 def nondominated_designs(evals: list[Evaluation], objectives) -> list[Evaluation]:
     """The evaluations (in their order) that no other one of them dominates in ``objectives``."""
     from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
@@ -103,7 +98,7 @@ def explored_front(explored: list[Evaluation], baseline: Evaluation, objectives)
     factors, so the list does not depend on the store's order (a resumed run gets the same)."""
     if not baseline.ok or not all(baseline.objectives.get(o, 0) > 0 for o in objectives):
         return []
-    inside = [e for e in explored if feasible(e)
+    inside = [e for e in explored if e.feasible
               and all(e.objectives[o] < REFERENCE * baseline.objectives[o] for o in objectives)]
     inside.sort(key=lambda e: tuple(e.x))
     return [e.x for e in nondominated_designs(inside, objectives)]
@@ -168,7 +163,7 @@ def tier_record(tiers: Tiers, pairs: list[tuple[Evaluation, Evaluation]], pareto
                                     "over": "every design evaluated on both tiers (both simulated), "
                                             "|explore / result - 1|"},
         "max_constraint_difference_m": constraint,
-        "feasibility_differs": sum(feasible(r) != feasible(k) for r, k in pairs),
+        "feasibility_differs": sum(r.feasible != k.feasible for r, k in pairs),
         "failed_on_one_tier": sum(r.ok != k.ok for r, k in pairs),
         "baseline": numbers(pairs[0][0]),
         "best": numbers(reduced_best) if reduced_best is not None else None,

@@ -116,6 +116,18 @@ def test_hypervolume_of_a_known_2d_front():
     assert block["pareto_set_points"] == 2 and block["pareto_set_hypervolume"] < hv
 
 
+def test_hypervolume_box_counts_are_the_comparison_of_every_box():
+    """The compiled count of the boxes holding each sample is numpy's all-dimensions comparison,
+    ties (a sample on a box's corner) included."""
+    from ridesim.optimize.indicator import _holding
+
+    rng = np.random.default_rng(5)
+    boxes = rng.random((40, 6))
+    samples = np.vstack([rng.random((500, 6)), boxes[:5]])  # the last five on a box's own corner
+    expected = np.all(boxes[None, :, :] <= samples[:, None, :], axis=2).sum(axis=1)
+    assert np.array_equal(_holding(boxes, samples), expected) and expected.min() >= 0 and expected[-5:].min() >= 1
+
+
 def _run(out, *extra, check=True):
     r = subprocess.run([sys.executable, "-m", "ridesim", "optimize", *TINY, *extra, "--out", str(out)],
                        capture_output=True, text=True)

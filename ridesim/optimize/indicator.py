@@ -28,6 +28,7 @@ point (4-11 of the final 100 in the benchmark, against 200-440 in the store).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 REFERENCE = 1.1  # reference point in every normalised objective (1.1 x the baseline)
 HV_SAMPLES = 200_000
@@ -68,9 +69,25 @@ def hypervolume(points, reference: float | np.ndarray = REFERENCE, samples: int 
         m = min(chunk, samples - start)
         box = rng.choice(n, size=m, p=volumes / total)
         x = pts[box] + rng.random((m, d)) * span[box]
-        inside = np.all(pts[None, :, :] <= x[:, None, :], axis=2)  # (m, n): boxes holding each sample
-        inverse[start : start + m] = 1.0 / inside.sum(axis=1)
+        inverse[start : start + m] = 1.0 / _holding(pts, x)
     return total * float(inverse.mean()), total * float(inverse.std(ddof=1) / np.sqrt(samples))
+
+
+@njit(cache=True)
+def _holding(boxes, samples):
+    """How many of the boxes [boxes[i], reference] hold each sample (samples: m x d): compiled,
+    with an early exit per box, as the (m x n x d) comparison in numpy takes seconds a front."""
+    m, d = samples.shape
+    counts = np.zeros(m)
+    for s in range(m):
+        c = 0
+        for i in range(boxes.shape[0]):
+            k = 0
+            while k < d and boxes[i, k] <= samples[s, k]:
+                k += 1
+            c += k == d
+        counts[s] = c
+    return counts
 
 
 def normalised(evaluations, baseline, objectives) -> np.ndarray:

@@ -69,7 +69,7 @@ def test_tiers_of_a_spec():
     assert model_tiers(reduced_spec(), 0.0005).explore.config.output_rate_hz == 1000.0
 
 
-def test_explored_front_is_the_indicators_and_order_free():
+def test_explored_front_is_the_indicators_ranked_by_volume_and_order_free():
     def ev(x, f, ok=True, g=-0.01):
         return Evaluation(str(x), list(x), ok, None, {"f1": f[0], "f2": f[1]}, {c: g for c in CONSTRAINT_NAMES})
 
@@ -79,8 +79,13 @@ def test_explored_front_is_the_indicators_and_order_free():
              ev((0.9, 1.0), (0.4, 0.4), g=0.01),  # infeasible
              ev((1.1, 1.0), (0.1, 0.1), ok=False)]  # failed
     front = explored_front(evals, base, ("f1", "f2"))
-    assert front == [[0.5, 1.0], [0.6, 1.0], [1.0, 1.0]]  # the baseline is inside its own reference
+    # the baseline is inside its own reference; ranked by the box each dominates up to 1.1:
+    # 0.05 x 0.4, 0.3 x 0.05, 0.1 x 0.1
+    assert front == [[0.6, 1.0], [0.5, 1.0], [1.0, 1.0]]
     assert explored_front(evals[::-1], base, ("f1", "f2")) == front
+    assert explored_front(evals, base, ("f1", "f2"), limit=2) == front[:2]
+    tie = [base, ev((0.4, 1.0), (1.05, 0.7)), ev((0.6, 1.0), (1.05, 0.7))]  # equal volumes: by their factors
+    assert explored_front(tie[::-1], base, ("f1", "f2"), limit=1) == [[0.4, 1.0]]
     spec = OptimisationSpec(load_vehicle("baseline"), variables=("front_spring", "rear_spring"))
     designs = stage_designs(np.array([[0.6, 1.0], [1.0, 1.0]]), front, spec)
     assert designs == [[1.0, 1.0], [0.6, 1.0], [1.0, 1.0], [0.5, 1.0]]  # baseline, Pareto set as is, the rest
@@ -154,19 +159,8 @@ def test_dask_gives_the_same_three_stages(staged, tmp_path):
     dask, local = (json.loads((f / "best.json").read_text()) for f in (tmp_path / "dask", staged))
     for key in ("best", "baseline", "indicator", "pareto_size", "feasible_pareto_size"):
         assert dask[key] == local[key], key
-    # the linkage's rows (the results) bit for bit; the explored rows at 2 ms to the last bits only:
-    # the steady start's modal history (ridesim.lti.respond) depends on the BLAS thread count there,
-    # and a Dask worker runs one BLAS thread (its nanny sets OPENBLAS_NUM_THREADS=1), a local worker
-    # the machine's cores (the same for a plain run at --timestep 0.002)
-    tiers = model_tiers(reduced_spec())
-    rows = {f: store_rows(f) for f in (tmp_path / "dask", staged)}
-    assert [r[0] for r in rows[staged]] == [r[0] for r in rows[tmp_path / "dask"]]
-    for a, b in zip(*rows.values()):
-        if a[0] == tiers.result.design_key(json.loads(a[1])):
-            assert a == b
-        else:
-            fa, fb = json.loads(a[4]), json.loads(b[4])
-            assert all(fa[o] == pytest.approx(fb[o], rel=1e-12) for o in OBJECTIVE_NAMES)
+    # every row bit for bit, both tiers': an evaluation runs on one BLAS thread wherever it runs
+    assert store_rows(tmp_path / "dask") == store_rows(staged)
 
 
 @pytest.mark.parametrize("args, says", [

@@ -21,8 +21,9 @@ evaluated and of its Pareto set), and ``screen`` for a screened one.
 A vehicle on the reduced tier (``--suspension-model reduced``) makes it a three-stage run
 (ridesim.optimize.tiers): the screen, NSGA-II on the reduced tier at ``--explore-timestep``, then
 the linkage at the run's own timestep re-evaluates the baseline, the final Pareto set and the
-explored front; only the linkage's numbers are results, and best.json's ``tiers`` block holds the
-reduced numbers of the same designs and the largest difference between the tiers.
+explored front's designs that dominate most (as many as the population); only the linkage's
+numbers are results, and best.json's ``tiers`` block holds the reduced numbers of the same
+designs and the largest difference between the tiers.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from ridesim.optimize.runners import DaskRunner, LocalRunner
 from ridesim.optimize.state import load_state, mismatches, save_state
 from ridesim.optimize.store import EvalStore, Evaluation
 from ridesim.optimize.tiers import (
+    CONFIRMED_PER_MEMBER,
     Tiers,
     explored_front,
     model_tiers,
@@ -412,19 +414,20 @@ def _optimise(tiers: Tiers, settings, resume: Resume, algorithm, log: Generation
 def _linkage_stage(tiers: Tiers, settings, out: Path, xs: np.ndarray, baseline: Evaluation, log: GenerationLog,
                    runner, report) -> dict:
     """The third stage of a three-stage run (ridesim.optimize.tiers): the linkage evaluates the
-    baseline, the final Pareto set and the explored front; the results, the compromise (chosen
-    again, among the Pareto set's designs feasible and non-dominated on the linkage) and the
-    indicator are its numbers; best.json's ``tiers`` block holds both tiers' numbers of the
-    same designs."""
+    baseline, the final Pareto set and the explored front's designs that dominate most; the
+    results, the compromise (chosen again, among the Pareto set's designs feasible and
+    non-dominated on the linkage) and the indicator are its numbers; best.json's ``tiers``
+    block holds both tiers' numbers of the same designs."""
     explore, linkage, store = tiers.explore, tiers.result, log.evaluator.store
     rows = store.all()
     explored = [e for e, key in zip(rows, explore.design_keys([e.x for e in rows])) if e.key == key]
-    designs = stage_designs(xs, explored_front(explored, baseline, explore.objectives), linkage)
+    front = explored_front(explored, baseline, explore.objectives, CONFIRMED_PER_MEMBER * settings.pop)
+    designs = stage_designs(xs, front, linkage)
     keys = set(linkage.design_keys(designs))
     total, known = len(keys), len(store.get_many(list(keys)))
-    report(Progress("note", message=f"linkage: the baseline, the Pareto set ({len(xs)}) and the explored front "
-                                    f"({len(designs) - 1 - len(xs)} more) at {linkage.config.timestep_s:g} s, "
-                                    f"{known} of {total} stored"))
+    report(Progress("note", message=f"linkage: the baseline, the Pareto set ({len(xs)}) and the explored "
+                                    f"front's {len(front)} that dominate most ({len(designs) - 1 - len(xs)} more) "
+                                    f"at {linkage.config.timestep_s:g} s, {known} of {total} stored"))
     t0, last, done = time.perf_counter(), [0.0], [known]
 
     def step(_evaluation) -> None:

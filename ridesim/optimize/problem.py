@@ -135,27 +135,32 @@ def design_car(spec: OptimisationSpec, vehicle: Vehicle) -> BuiltCar | None:
 
 
 def evaluate_designs(spec: OptimisationSpec, xs: list[list[float]]) -> list[Evaluation]:
-    """Simulate designs (runs in workers): the runner's objectives and constraints."""
+    """Simulate designs (runs in workers): the runner's objectives and constraints.
+
+    On one BLAS thread wherever it runs (this process, a local worker or a Dask worker, whose
+    nanny sets one): a matrix product's rounding depends on how many threads share it, so the
+    same design gives the same bits everywhere; and two workers on two cores do not share them."""
+    from threadpoolctl import threadpool_limits
+
     road = spec.road.build()
-    out = []
-    for x in xs:
-        t0 = time.perf_counter()
-        key = spec.design_key(x)
-        try:
-            vehicle = spec.vehicle_for(x)
-            result = simulate(vehicle, road, spec.config, car=design_car(spec, vehicle))
-            objectives, constraints = study_objectives(result, vehicle, spec.config)
-        except Exception as exc:  # a design that cannot even be built is a failed evaluation
-            out.append(Evaluation(key, list(map(float, x)), False, f"{type(exc).__name__}: {exc}", {}, {},
-                                  time.perf_counter() - t0))
-            continue
-        if objectives and all(np.isfinite(v) for v in objectives.values()):
-            out.append(Evaluation(key, list(map(float, x)), True, None, objectives, constraints,
-                                  time.perf_counter() - t0))
-        else:
-            out.append(Evaluation(key, list(map(float, x)), False, result.error or "non-finite objectives",
-                                  {}, {}, time.perf_counter() - t0))
-    return out
+    with threadpool_limits(1, user_api="blas"):
+        return [_evaluate(spec, road, x) for x in xs]
+
+
+def _evaluate(spec: OptimisationSpec, road, x) -> Evaluation:
+    t0 = time.perf_counter()
+    key = spec.design_key(x)
+    try:
+        vehicle = spec.vehicle_for(x)
+        result = simulate(vehicle, road, spec.config, car=design_car(spec, vehicle))
+        objectives, constraints = study_objectives(result, vehicle, spec.config)
+    except Exception as exc:  # a design that cannot even be built is a failed evaluation
+        return Evaluation(key, list(map(float, x)), False, f"{type(exc).__name__}: {exc}", {}, {},
+                          time.perf_counter() - t0)
+    if objectives and all(np.isfinite(v) for v in objectives.values()):
+        return Evaluation(key, list(map(float, x)), True, None, objectives, constraints, time.perf_counter() - t0)
+    return Evaluation(key, list(map(float, x)), False, result.error or "non-finite objectives", {}, {},
+                      time.perf_counter() - t0)
 
 
 def objective_matrix(spec: OptimisationSpec, evals: list[Evaluation]) -> tuple[np.ndarray, np.ndarray]:

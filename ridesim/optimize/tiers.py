@@ -8,10 +8,12 @@ optimisation a three-stage one (docs/optimisation.md#three-stages):
    own settings, so they are a screened linkage run's seeds);
 2. NSGA-II on the reduced tier at ``--explore-timestep`` (default EXPLORE_TIMESTEP_S; the output
    rate is lowered to one sample a step where the run's rate is faster than that);
-3. the linkage, at the run's own timestep and output rate, re-evaluates the final Pareto set and
-   every explored design on the indicator's front (feasible, within the indicator's reference of
-   the reduced baseline, non-dominated), and the baseline; the compromise is chosen again on
-   the linkage numbers (among the Pareto set's designs feasible and non-dominated on the linkage).
+3. the linkage, at the run's own timestep and output rate, re-evaluates the baseline, the final
+   Pareto set and as many explored designs on the indicator's front (feasible, within the
+   indicator's reference of the reduced baseline, non-dominated) as the population holds, those
+   that dominate the largest volume alone first (CONFIRMED_PER_MEMBER per member); the
+   compromise is chosen again on the linkage numbers (among the Pareto set's designs feasible
+   and non-dominated on the linkage).
 
 Only linkage numbers are results (pareto.csv, comparison.csv, best.json's objectives, the
 indicator); best.json's ``tiers`` block records the reduced numbers of the same designs and the
@@ -35,6 +37,11 @@ from ridesim.optimize.store import Evaluation
 EXPLORE_TIMESTEP_S = 0.002  # the reduced tier's step (it converges there; the linkage needs 1 ms)
 EXPLORE_TIMESTEP_RANGE_S = (1e-4, 0.004)  # --explore-timestep: allowed range (SimConfig's upper bound)
 RESULT_TIER = "linkage"
+# explored-front designs the linkage confirms, per member of the population: at the study's scale
+# (pop 100) the 100 that dominate most hold 90 % of the whole explored front's linkage hypervolume
+# (measured on the study-scale benchmark: 662 designs on the front; 100: x0.90, 200: x0.97 of it)
+# at 28 % of the linkage stage's cost
+CONFIRMED_PER_MEMBER = 1
 
 
 @dataclass(frozen=True)
@@ -92,16 +99,25 @@ def nondominated_designs(evals: list[Evaluation], objectives) -> list[Evaluation
     return [e for i, e in enumerate(evals) if i in keep]
 
 
-def explored_front(explored: list[Evaluation], baseline: Evaluation, objectives) -> list[list[float]]:
+def explored_front(explored: list[Evaluation], baseline: Evaluation, objectives,
+                   limit: int | None = None) -> list[list[float]]:
     """The explored designs that count in the indicator (ridesim.optimize.indicator): feasible,
-    strictly inside REFERENCE x the baseline in every objective, non-dominated; sorted by their
-    factors, so the list does not depend on the store's order (a resumed run gets the same)."""
+    strictly inside REFERENCE x the baseline in every objective, non-dominated; ranked by the
+    volume each dominates alone (its box up to the reference, in the baseline-normalised
+    objectives: its share of the hypervolume where boxes do not overlap), ties by their factors,
+    so the list does not depend on the store's order (a resumed run gets the same); the first
+    ``limit`` of them (None: all)."""
     if not baseline.ok or not all(baseline.objectives.get(o, 0) > 0 for o in objectives):
         return []
     inside = [e for e in explored if e.feasible
               and all(e.objectives[o] < REFERENCE * baseline.objectives[o] for o in objectives)]
     inside.sort(key=lambda e: tuple(e.x))
-    return [e.x for e in nondominated_designs(inside, objectives)]
+
+    def volume(e: Evaluation) -> float:
+        return math.prod(REFERENCE - e.objectives[o] / baseline.objectives[o] for o in objectives)
+
+    front = sorted(nondominated_designs(inside, objectives), key=lambda e: (-volume(e), tuple(e.x)))
+    return [e.x for e in front[:limit]]
 
 
 def stage_designs(pareto_xs: np.ndarray, front: list[list[float]], spec: OptimisationSpec) -> list[list[float]]:
@@ -152,8 +168,9 @@ def tier_record(tiers: Tiers, pairs: list[tuple[Evaluation, Evaluation]], pareto
     reduced_best = next((r for r, k in pairs[1:] if best_x is not None and k.x == list(best_x)), None)
     return {
         **tiers.record(),
-        "method": "NSGA-II explored on the explore tier; the final Pareto set, the explored front inside the "
-                  "indicator's reference and the baseline re-evaluated on the result tier, the compromise chosen "
+        "method": "NSGA-II explored on the explore tier; the final Pareto set, the designs of the explored front "
+                  "inside the indicator's reference that dominate the largest volume alone (as many as the "
+                  "population) and the baseline re-evaluated on the result tier, the compromise chosen "
                   "again on the result tier's numbers (only those are results)",
         "evaluations": evaluations,
         "designs_on_both": len(pairs),

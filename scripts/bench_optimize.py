@@ -14,7 +14,8 @@ By default prints, on this machine, against the targets (baseline car, the study
     generations 3 to 6 (history.json) over their 160 evaluations, so the start-up, the first
     generations and the results are left out, for the plain and the three-stage run (whose
     generations are the reduced tier's); target <= 20 ms.
-The machine is shared and noisy; each figure is one run.
+The machine is shared and noisy; each figure is one run, and the machine's load (each of the
+workers' processes running a spin loop at once, against one alone) is printed before and after.
 ``--quick``: 8 x 2 and 8 x 4 instead (to try the script, seconds not minutes; its numbers say
 nothing of the targets). ``--evaluation``: the per-evaluation report instead (ms per evaluation
 in one process and its split, the process pool with 1 and 2 workers, the batched rollout).
@@ -51,6 +52,27 @@ RUNS = {"plain linkage": ("none", "linkage"), "screened": ("linear", "linkage"),
         "three-stage": ("linear", "reduced")}
 MARGINAL = ("plain linkage", "three-stage")  # the runs whose marginal cost per evaluation is measured
 TARGET_S, STRETCH_S, TARGET_MS = 120.0, 60.0, 20.0
+
+
+def _spin(_=None) -> float:
+    """Seconds of a fixed pure-Python loop (the machine's speed for one process)."""
+    t0 = time.perf_counter()
+    total = 0
+    for i in range(2_000_000):
+        total += i * i
+    return time.perf_counter() - t0
+
+
+def machine_load(workers: int) -> float:
+    """The speed of each of ``workers`` processes running at once, relative to one alone (1.0: the
+    cores are free; a shared machine's neighbours show as less): the context of every wall time."""
+    import multiprocessing
+
+    alone = min(_spin() for _ in range(3))
+    with multiprocessing.get_context("spawn").Pool(workers) as procs:
+        procs.map(_spin, range(workers))  # start them
+        together = max(min(procs.map(_spin, range(workers))) for _ in range(3))
+    return alone / together
 
 
 def timed(fn):
@@ -196,6 +218,7 @@ def marginal_ms(history: list, first: int = 2) -> float:
 def targets(root: Path, quick: bool, workers: int, seed: int) -> None:
     """The study-scale runs, the marginal runs, and the table against the targets."""
     (pop, gens), (mpop, mgens) = ((8, 2), (8, 4)) if quick else ((100, 50), (40, 6))
+    load_before = machine_load(workers)
     study, marginal = {}, {}
     for label in RUNS:
         study[label] = optimise(root / f"study_{label.replace(' ', '_')}", label, pop, gens, seed, workers)
@@ -205,6 +228,9 @@ def targets(root: Path, quick: bool, workers: int, seed: int) -> None:
     plain_hv = study["plain linkage"][0]["indicator"]["hypervolume"]
     print(f"cores: {os.cpu_count()}, mujoco {mujoco.__version__}, {workers} workers, seed {seed}"
           + ("; --quick: these sizes say nothing of the targets" if quick else ""))
+    print(f"machine: {workers} processes at once each ran at {load_before:.2f} x the speed of one alone before "
+          f"the runs, {machine_load(workers):.2f} x after (1.00: free cores; a shared machine's wall times "
+          "are only comparable at the same figure)")
     print(f"study scale, pop {pop} x {gens} gens (target <= {TARGET_S:.0f} s, stretch {STRETCH_S:.0f} s; "
           "hypervolume of the linkage-evaluated front >= the plain run's):")
     for label, (best, wall, _) in study.items():

@@ -113,6 +113,33 @@ def test_study_report_names_a_missing_file_and_renders_the_rest(quick_study, tmp
     assert not (out / "report.html").exists() and not (out / "speeds" / "report.html").exists()
 
 
+def test_study_with_a_variant_sets_the_conclusions_side_by_side(quick_study, tmp_path):
+    """--variant runs the same study of a second car into variant/ (here the same preset, its
+    runs and optimisation already there: reused) and sets the conclusions side by side."""
+    out = tmp_path / "with_variant"
+    shutil.copytree(quick_study, out)
+    shutil.copytree(quick_study, out / "variant")
+    result = CliRunner().invoke(app, ["study", "--quick", "--jobs", "2", "--variant", "baseline", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    record = json.loads((out / "paper_comparison.json").read_text())
+    variant = record["variant"]
+    assert variant["vehicle"] == "baseline" and variant["folder"] == record["folders"]["variant"] == "variant"
+    assert [c["key"] for c in variant["conclusions"]] == list(paper.CONCLUSIONS)
+    mine = {c["key"]: c for c in record["conclusions"]}
+    theirs = {c["key"]: c for c in json.loads((out / "variant" / "paper_comparison.json").read_text())["conclusions"]}
+    for c in variant["conclusions"]:
+        for side, source in (("this", mine), ("variant", theirs)):
+            assert c[side] == {k: source[c["key"]][k] for k in ("reproduced", "holds", "of", "numbers")}
+    assert variant["best_factors"] == record["optimisation"]["best_factors"]  # the same car, the same optimum
+    md = (out / "report.md").read_text()
+    assert "## The variant `baseline` beside it" in md and "`baseline` (variant/)" in md
+    html = (out / "report.html").read_text()
+    assert 'id="variant"' in html and 'href="variant/report.html"' in html
+    assert (out / "variant" / "report.html").exists()
+    bad = CliRunner().invoke(app, ["study", "--quick", "--variant", "nosuch", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and "--variant nosuch" in bad.output and not (tmp_path / "bad").exists()
+
+
 @pytest.mark.browser
 def test_study_report_opens_cleanly_in_chromium(quick_study, tmp_path):
     """The study page in headless chromium: no console error, every figure decoded; the screenshot

@@ -300,6 +300,8 @@ def study(
     vehicle: VehicleOptions,
     sim: SimOptions,
     quick: bool = typer.Option(False, "--quick", help="optimisation 20 x 5 instead of the paper's 100 x 50"),
+    variant: str | None = typer.Option(None, "--variant", help="a second vehicle (preset or TOML, as it is, in "
+                                       "the same --suspension-model): its study in variant/, conclusions side by side"),
     jobs: int | None = JobsOpt,
     seed: int = OptimiserSeedOpt,
     report: bool = ReportOpt,
@@ -309,11 +311,12 @@ def study(
     from ridesim.study import StudyOptions, run_study
 
     v = vehicle.load()
+    other = vehicle.variant(variant)
     options_ = StudyOptions(tyre_model=sim.tyre, quick=quick, jobs=jobs, seed=seed)
     _out(out, "study")
     with progress_bar("study runs") as progress:
         record = run_study(v, out, options_, progress=progress, report_line=lambda line: typer.echo(line, err=True),
-                           command=shlex.join(["ridesim", *command_argv(ctx)]))
+                           command=shlex.join(["ridesim", *command_argv(ctx)]), variant=other)
     for c in record["conclusions"]:
         verdict = "reproduced" if c["reproduced"] else "not reproduced"
         typer.echo(f"{verdict:>15s} ({c['holds']:2d}/{c['of']:2d}): {c['statement']}")

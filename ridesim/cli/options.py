@@ -35,6 +35,18 @@ class VehicleOptions:
                                tyre_file=str(self.tyre) if self.tyre else None)
         return vehicle if self.suspension_model is None else with_suspension_model(vehicle, self.suspension_model)
 
+    def variant(self, name: str | None):
+        """``ridesim study --variant``: the named preset or TOML as it is, in this tier (None
+        without one; InputError names --variant)."""
+        from ridesim.errors import InputError
+
+        if name is None:
+            return None
+        try:
+            return VehicleOptions(name, suspension_model=self.suspension_model).load()
+        except InputError as exc:
+            raise InputError(f"--variant {name}: {exc}") from None
+
 
 @dataclass(frozen=True)
 class RoadOptions:

@@ -7,9 +7,11 @@ Format (``MANIFEST_FORMAT`` 1)::
                "plots/psd.png": {...}, ...}}
 
 Paths are relative, with ``/``, sorted. Left out: the manifest itself, the folder's ``.lock``,
-hidden files (temporaries, a run's moved-aside outputs), symlinks, and sub-folders that hold a
-manifest of their own (a sweep's run folders). A file written into the folder after the manifest
-(``report.html``, ``replay.rrd``) is not listed and so not checked.
+hidden files (temporaries, a run's moved-aside outputs), symlinks, sub-folders that hold a
+manifest of their own (a sweep's run folders), and ``command.json`` (UNLISTED: the command line
+writes it after the job, so a re-run with other options rewrites it after the manifest). A file
+written into the folder after the manifest (``report.html``, ``replay.rrd``) is not listed and so
+not checked.
 
 ``verify_file`` checks one file against the manifest of its result folder: a file that is listed
 but differs in size or sha256 is an InputError naming the file (silent damage: a flipped digit, a
@@ -29,6 +31,7 @@ MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "ridesim-manifest"
 MANIFEST_VERSION = 1
 MANIFEST_MAX_BYTES = 16 * 2**20  # a listing, not data
+UNLISTED = frozenset({"command.json"})  # top-level files the command line writes after the job
 _SEARCH_UP = 2  # a listed file sits at most this many folders below its manifest (plots/metrics/x.png)
 
 
@@ -51,7 +54,7 @@ def _listed(folder: Path) -> list[Path]:
                          and not (here / d / MANIFEST).exists())
         for name in sorted(files):
             path = here / name
-            if name.startswith(".") or path.is_symlink() or (here == folder and name == MANIFEST):
+            if name.startswith(".") or path.is_symlink() or (here == folder and (name == MANIFEST or name in UNLISTED)):
                 continue
             out.append(path)
     return out

@@ -31,6 +31,20 @@ def conclusions_table(record: dict) -> str:
     return _table(["the paper's conclusion", "ridesim", "numbers (and mechanism where it differs)"], rows)
 
 
+def variant_table(record: dict) -> str:
+    """The conclusions of this study's vehicle and of the variant's, side by side."""
+    v = record["variant"]
+
+    def cell(c: dict) -> str:
+        return f"{'reproduced' if c['reproduced'] else 'not reproduced'} ({c['holds']} of {c['of']})"
+
+    rows = [[c["statement"], cell(c["this"]), cell(c["variant"])] for c in v["conclusions"]]
+    rows.append(["the optimum's factors", ", ".join(f"{k} x{x:.2f}" for k, x in
+                                                   (record["optimisation"]["best_factors"] or {}).items()) or "-",
+                 ", ".join(f"{k} x{x:.2f}" for k, x in (v["best_factors"] or {}).items()) or "-"])
+    return _table(["the paper's conclusion", f"`{record['vehicle']}`", f"`{v['vehicle']}` ({v['folder']}/)"], rows)
+
+
 def table3_table(record: dict) -> str:
     """Table 3 in its printed order, ridesim beside it in the paper's units, and the ratios."""
     rows = []
@@ -85,6 +99,8 @@ def write_markdown(folder: Path, record: dict) -> Path:
         "",
         conclusions_table(record),
         "",
+        *([f"## The variant `{record['variant']['vehicle']}` beside it", "", variant_table(record), ""]
+          if record.get("variant") else []),
         "## Table 3 side by side",
         "",
         record["table3_reading"],

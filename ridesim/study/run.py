@@ -10,7 +10,9 @@ Runs, into one folder:
 - ``optimisation/``: NSGA-II at the paper's scale, 100 x 50 (``quick``: 20 x 5), with the
   Pareto pairs of Figs 11-12 and Table 3;
 then ``paper_comparison.json`` (every comparison and conclusion), ``plots/`` (Figs 8-10), ``report.md``
-and ``report.html``. All runs go through one process pool; a re-run reuses finished runs and
+and ``report.html``. With a variant vehicle, ``variant/`` holds the same study of that car, and the
+conclusions are set side by side (``variant`` in paper_comparison.json, a table in the reports).
+All runs go through one process pool; a re-run reuses finished runs and
 resumes the optimisation.
 """
 
@@ -43,6 +45,7 @@ FACTORS = (0.5, 1.0, 2.0)
 TYRE_MODELS = ("point", "envelope", "cam", "ring", "rig", "ringmap1", "ringmap")
 RESULT_FILE = "paper_comparison.json"  # the optimiser's own study.json is its problem record
 SCALE = {False: (100, 50), True: (20, 5)}  # (population, generations): the paper's scale, and --quick
+VARIANT_FOLDER = "variant"
 
 
 @dataclass(frozen=True)
@@ -156,11 +159,14 @@ def _summaries(groups: dict[str, list[RunJob]], summaries: list[dict]) -> dict[s
 
 def run_study(vehicle: Vehicle, out: Path, options: StudyOptions = StudyOptions(),
               progress: Callable[[int, int], None] | None = None,
-              report_line: Callable[[str], None] | None = None, command: str | None = None) -> dict:
+              report_line: Callable[[str], None] | None = None, command: str | None = None,
+              variant: Vehicle | None = None) -> dict:
     """Run the whole study into ``out``; returns the content of paper_comparison.json.
 
     ``progress(done, total)`` follows the runs, ``report_line`` receives the optimiser's
-    lines and the stages; nothing is printed here.
+    lines and the stages; nothing is printed here. ``variant``: a second vehicle, whose whole
+    study (the same options) goes into ``out/variant`` and whose conclusions the record sets
+    beside this one's.
     """
     say = report_line or (lambda line: None)
     options.check()
@@ -197,6 +203,11 @@ def run_study(vehicle: Vehicle, out: Path, options: StudyOptions = StudyOptions(
             say("tyre uncertainty: the ring map with the fitted ring's parameters moved (30 km/h)")
             band = objective_band(vehicle, RoadSpec().build(), cfg)
         record = _record(vehicle, out, options, results, best, pop, gens, command, band)
+        if variant is not None:
+            say(f"variant: the same study of {variant.name} into {out / VARIANT_FOLDER}")
+            other = run_study(variant, out / VARIANT_FOLDER, options, progress, report_line, command)
+            record["variant"] = variant_record(record, other)
+            record["folders"]["variant"] = VARIANT_FOLDER
         _plots(out, results, options.units)
         write_json_atomic(out / RESULT_FILE, record)
         write_markdown(out, record)
@@ -253,6 +264,18 @@ def _record(vehicle, out, options, results, best, pop, gens, command, band=None)
         "folders": {"speeds": "speeds", "factors": {n: f"factors/{n}" for n in STUDY_VARIABLES},
                     "tyre_models": "tyre_models", "paper_optimum": "paper_optimum", "optimisation": "optimisation"},
     }
+
+
+def variant_record(record: dict, other: dict) -> dict:
+    """paper_comparison.json's ``variant``: the variant vehicle's conclusions beside this study's
+    (the same keys in the same order), and its optimum's factors."""
+    theirs = {c["key"]: c for c in other["conclusions"]}
+    return {"vehicle": other["vehicle"], "folder": VARIANT_FOLDER,
+            "best_factors": other["optimisation"]["best_factors"],
+            "conclusions": [{"key": c["key"], "statement": c["statement"],
+                             "this": {k: c[k] for k in ("reproduced", "holds", "of", "numbers")},
+                             "variant": {k: theirs[c["key"]][k] for k in ("reproduced", "holds", "of", "numbers")}}
+                            for c in record["conclusions"]]}
 
 
 def _preset_value(vehicle: Vehicle, name: str) -> float:

@@ -17,7 +17,7 @@ from ridesim.report.figures import figures
 from ridesim.report.inputs import summaries_inputs
 from ridesim.report.kind import ReportKind
 from ridesim.report.kinds import run as run_kind
-from ridesim.study.run import RESULT_FILE, SPEEDS
+from ridesim.study.run import RESULT_FILE, SPEEDS, VARIANT_FOLDER
 
 PAPER_FIGURES = [  # (the paper's figures, folder, plot files, caption)
     ("Figs 4-5", "speeds", ("overlay_floor.png", "overlay_seat_rail.png"),
@@ -51,7 +51,7 @@ def parts(folder: Path) -> list[Path]:
     for group in ("factors", "tyre_models"):
         if (folder / group).is_dir():
             found += sorted(p for p in (folder / group).iterdir() if p.is_dir())
-    found += [folder / "paper_optimum", folder / "optimisation"]
+    found += [folder / "paper_optimum", folder / "optimisation", folder / VARIANT_FOLDER]
     return [p for p in found if p.is_dir()]
 
 

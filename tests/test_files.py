@@ -121,8 +121,8 @@ def optimisation(tmp_path_factory):
 
 
 # a finished run's manifest refuses each damaged file by the same code: the store (whose damage SQLite
-# may not see) and the checkpoint in the default suite, study.json too with -m slow
-@pytest.mark.parametrize("name", ["evaluations.sqlite", "checkpoint.npz",
+# may not see) in the default suite, the checkpoint and study.json too with -m slow
+@pytest.mark.parametrize("name", ["evaluations.sqlite", pytest.param("checkpoint.npz", marks=pytest.mark.slow),
                                   pytest.param("study.json", marks=pytest.mark.slow)])
 def test_resume_refuses_damaged_optimiser_files(optimisation, tmp_path, name):
     for label, broken in damaged_copies(optimisation / name, tmp_path):

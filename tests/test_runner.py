@@ -180,6 +180,13 @@ def test_vary_sweep(tmp_path):
     assert stiff["vehicle"]["rear"]["spring_rate_n_per_m"] == pytest.approx(22730 * 2)
 
 
+def test_sweep_units_are_checked_before_any_work(tmp_path):
+    bad = subprocess.run([sys.executable, "-m", "ridesim", "sweep", "--units", "furlong", "--out", str(tmp_path / "b")],
+                         capture_output=True, text=True)
+    assert bad.returncode == 2 and "m/s2, g" in bad.stderr and not (tmp_path / "b").exists()
+
+
+@pytest.mark.slow  # two runs and some 50 plots: 25 s
 def test_sweep_plots_in_g_with_every_metric_on_request(tmp_path):
     out = tmp_path / "sw"
     r = subprocess.run([sys.executable, "-m", "ridesim", "sweep", "--speeds", "30,60", "--units", "g",
@@ -189,9 +196,6 @@ def test_sweep_plots_in_g_with_every_metric_on_request(tmp_path):
     metrics = list((out / "plots" / "metrics").glob("*.png"))
     assert len(metrics) > 40  # one readable plot per metric of sweep.csv, not a mosaic
     assert not (out / "plots" / "metrics.png").exists()
-    bad = subprocess.run([sys.executable, "-m", "ridesim", "sweep", "--units", "furlong", "--out", str(tmp_path / "b")],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2 and "m/s2, g" in bad.stderr and not (tmp_path / "b").exists()
 
 
 def test_lift_off_is_an_event_and_the_contact_model_xml_reproduces_its_run():

@@ -176,7 +176,6 @@ def echo_rig(result: dict) -> None:
             typer.echo(f"  {name}: " + "; ".join(cells))
 
 
-
 def echo_indicator(summary: dict) -> None:
     """What ``ridesim optimize`` prints of its best.json before the report: the hypervolume and,
     for a three-stage run, the largest difference between the tiers."""

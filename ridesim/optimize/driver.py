@@ -400,10 +400,11 @@ def _optimise(tiers: Tiers, settings, resume: Resume, algorithm, log: Generation
     if tiers.staged:
         summary = _linkage_stage(tiers, settings, resume.out, xs, baseline, log, runner, report)
     else:
-        summary = write_results(resume.out, spec, settings, evaluator(xs) if xs.size else [], baseline, log.history,
-                                store.all(), (store.count(), evaluator.simulated))
-        summary["indicator"] = front_indicator(store.all(), baseline, spec.objectives,
-                                               pareto_set=evaluator(xs) if xs.size else [])
+        pareto = evaluator(xs) if xs.size else []
+        every = store.all()
+        summary = write_results(resume.out, spec, settings, pareto, baseline, log.history, every,
+                                (store.count(), evaluator.simulated))
+        summary["indicator"] = front_indicator(every, baseline, spec.objectives, pareto_set=pareto)
     if screen_record is not None:
         summary["screen"] = screen_record
     write_json_atomic(resume.out / "best.json", summary)

@@ -38,10 +38,11 @@ def variant_table(record: dict) -> str:
     def cell(c: dict) -> str:
         return f"{'reproduced' if c['reproduced'] else 'not reproduced'} ({c['holds']} of {c['of']})"
 
+    def factors(best: dict | None) -> str:
+        return ", ".join(f"{k} x{x:.2f}" for k, x in (best or {}).items()) or "-"
+
     rows = [[c["statement"], cell(c["this"]), cell(c["variant"])] for c in v["conclusions"]]
-    rows.append(["the optimum's factors", ", ".join(f"{k} x{x:.2f}" for k, x in
-                                                   (record["optimisation"]["best_factors"] or {}).items()) or "-",
-                 ", ".join(f"{k} x{x:.2f}" for k, x in (v["best_factors"] or {}).items()) or "-"])
+    rows.append(["the optimum's factors", factors(record["optimisation"]["best_factors"]), factors(v["best_factors"])])
     return _table(["the paper's conclusion", f"`{record['vehicle']}`", f"`{v['vehicle']}` ({v['folder']}/)"], rows)
 
 

@@ -4,8 +4,8 @@ elements exactly as the car has them, and compared with their input curves.
 The car is built (ridesim.model.build) and each element of its left corner is read back from the
 compiled model: the element's own passive stiffness or damping and every force-clamped affine
 actuator on it (ridesim.model.elements). They are put on the coordinate of a one-joint dyno
-model (a slide for a damper or spring: the element's length; the arm hinge's angle for the
-stops, with the car's gear, so the stroke is the wheel travel), which is then driven as a
+model (a slide for a damper or spring: the element's length; for the stops the wheel-travel
+tendon's length, so the stroke is the wheel travel), which is then driven as a
 servo-hydraulic dyno drives a part, by prescribed motion: each sample sets the stroke's
 position and velocity and MuJoCo evaluates the forces (``mj_forward``); the dyno's force is
 the generalised force the elements put on the stroke.
@@ -30,7 +30,7 @@ import mujoco
 import numpy as np
 
 from ridesim.model.build import build_car
-from ridesim.model.elements import JOUNCE, REBOUND
+from ridesim.model.elements import JOUNCE, REBOUND, TRAVEL
 from ridesim.model.suspensions import suspension_of
 from ridesim.names import AXLE_CORNERS, corner_part
 from ridesim.params import Vehicle
@@ -180,26 +180,34 @@ def _spring(car, axle: str, corner: str) -> tuple[dict, dict]:
 
 
 def _stops(car, axle: str, corner: str) -> tuple[dict, dict]:
-    """Quasi-static stroke of the jounce bumper and the rebound stop at the wheel."""
+    """Quasi-static stroke of the jounce bumper and the rebound stop at the wheel: the stroke is
+    the wheel-travel tendon's length, which falls by the wheel's travel from its design length."""
     m, params = car.model, car.vehicle.axle(axle)
-    arm = m.joint(corner_part(corner, suspension_of(car.vehicle, axle).arm))
     out, strokes = {}, {}
     for which in (JOUNCE, REBOUND):
         stop = getattr(params, which)
         if stop is None:
             continue
-        acts = _actuators_on(m, mujoco.mjtTrn.mjTRN_JOINT, arm.id, corner_part(corner, which))
-        gear = acts[0]["gear"]  # wheel travel per arm angle
-        dyno = Dyno(_element_xml("joint", "hinge", {}, acts))
+        tendon = m.tendon(corner_part(corner, TRAVEL))
+        design_length = float(m.tendon_length0[tendon.id])
+        acts = _actuators_on(m, mujoco.mjtTrn.mjTRN_TENDON, tendon.id, corner_part(corner, which))
+        dyno = Dyno(_element_xml("tendon", "slide", {}, acts))
         sign = 1.0 if which == JOUNCE else -1.0  # direction of travel towards the stop
         travel = np.arange(0.0, stop.reach_m * 1.15 + STROKE_STEP_M / 2, STROKE_STEP_M)
-        wheel_force = dyno.force(sign * travel / gear, np.zeros_like(travel)) / gear
         points = [stop.gap_m + p[0] for p in stop.points if p[0] > 0]
-        at = -sign * dyno.force(sign * np.asarray(points) / gear, np.zeros(len(points))) / gear
-        out[which] = {"gap_m": stop.gap_m, "gear_m_per_rad": gear, "terms": len(acts),
+        at = _stop_force(dyno, design_length, sign, points)
+        out[which] = {"gap_m": stop.gap_m, "travel_tendon_m": design_length, "terms": len(acts),
                       **_compare(points, stop.force_n(points), at)}
-        strokes[which] = {"travel_m": travel, "force_n": -sign * wheel_force}
+        strokes[which] = {"travel_m": travel, "force_n": _stop_force(dyno, design_length, sign, travel)}
     return out, strokes
+
+
+def _stop_force(dyno: Dyno, design_length: float, sign: float, travel) -> np.ndarray:
+    """A stop's force (>= 0) at a wheel travel towards it (``sign`` +1 jounce, -1 rebound): the
+    tendon is ``design_length`` less the travel, and the force on the wheel along z is minus the
+    generalised force on the tendon's length."""
+    travel = np.asarray(travel, float)
+    return sign * dyno.force(design_length - sign * travel, np.zeros(len(travel)))
 
 
 def _compliances(car, axle: str, corner: str) -> dict:

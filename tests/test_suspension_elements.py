@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from ridesim.model.build import build_car
-from ridesim.model.elements import damper_terms, spring_terms, stop_terms
-from ridesim.names import CORNERS, susp_defl, tire_fz
+from ridesim.model.elements import TRAVEL_ANCHOR_M, damper_terms, spring_terms, stop_terms
+from ridesim.names import CORNERS, WHEEL_REL, corner_part, susp_defl, tire_fz
 from ridesim.params import apply_scale, load_raw, load_vehicle, validate
 from ridesim.params.elements import DamperCurve, SpringCurve, Stop
 from ridesim.sim.config import SimConfig
@@ -54,10 +54,11 @@ def test_spring_and_stop_terms_are_their_tables():
     assert np.abs(force - spring.force_n(0.3 - length)).max() < 1e-9
     bumper = Stop(gap_m=0.05, points=[[0, 0], [0.01, 400], [0.03, 4500]])
     z = np.linspace(-0.2, 0.2, 801)
-    jounce = sum(t.force_n(z, 0.0) for t in stop_terms(bumper, "jounce_bumper", "fl", "arm", 2.0))
-    rebound = sum(t.force_n(z, 0.0) for t in stop_terms(bumper, "rebound_stop", "fl", "arm", 2.0))
-    assert np.abs(-jounce - bumper.force_n(z)).max() < 1e-9  # pushes the wheel down in jounce
-    assert np.abs(rebound - bumper.force_n(-z)).max() < 1e-9
+    length = z - TRAVEL_ANCHOR_M  # gear -1 on the wheel-travel tendon, of length TRAVEL_ANCHOR_M - z
+    jounce = sum(t.force_n(length, 0.0) for t in stop_terms(bumper, "jounce_bumper", "fl", "travel"))
+    rebound = sum(t.force_n(length, 0.0) for t in stop_terms(bumper, "rebound_stop", "fl", "travel"))
+    assert np.abs(-jounce - bumper.force_n(z)).max() < 1e-6  # pushes the wheel down in jounce
+    assert np.abs(rebound - bumper.force_n(-z)).max() < 1e-6
 
 
 def test_baseline_model_has_no_element_terms():
@@ -139,19 +140,25 @@ def test_design_variable_scales_the_damper_tables_force_axis():
 
 
 def test_cleat_engages_the_jounce_bumper_without_a_spike_above_its_curve():
-    """A 100 mm cleat at 40 km/h: every corner's bumper engages and its force stays on its curve
-    (2 mm of travel allowed for the hinge's linearised gear)."""
+    """A 100 mm cleat at 40 km/h: every corner's bumper engages and its force is its curve at the
+    wheel's travel along the linkage's real path (the hub's height in the body from its design
+    height, as the wheel_rel sensor reads it): no spike above it, and no gear error."""
     v = load_vehicle("baseline_curves")
     # test_tyre_models' 100 mm cleat (base 100 mm): one ring map of the tyre on it for the session
     road = RoadSpec(course="bump", bump_shape="cleat", bump_height_m=0.1, bump_base_m=0.1).build()
     r = simulate(v, road, SimConfig(speed_kmh=40.0))
     assert r.ok, r.error
+    car = build_car(v)
+    d = mujoco.MjData(car.model)
+    mujoco.mj_forward(car.model, d)  # the design pose
     for c in CORNERS:
         bumper = v.axle("front" if c.startswith("f") else "rear").jounce_bumper
-        force, travel = r.stop_forces[c]["jounce_bumper"], r.signals[susp_defl(c)]
+        design_z = d.sensordata[car.model.sensor(corner_part(c, WHEEL_REL)).adr[0] + 2]
+        travel = r.signals[susp_defl(c)] + car.wheel_rel_z0[c] - design_z  # from the design pose
+        force = r.stop_forces[c]["jounce_bumper"]
         assert r.stops[c]["jounce_bumper"]["time_on_s"] > 0
         assert r.stops[c]["jounce_bumper"]["peak_force_n"] > 1000.0
-        assert np.all(force <= bumper.force_n(travel + 0.002) + 1e-6)
+        assert np.abs(force - bumper.force_n(travel)).max() < 0.5  # N, of a 6 kN peak
         assert travel.max() < bumper.reach_m + 0.03  # short of the rigid last stop
     from ridesim.summary import build_summary
 

@@ -21,9 +21,13 @@ Decompositions (x >= 0 along each branch, table points (x_i, F_i), segment slope
   length term clamped to one sign; a spring's first slope is its passive stiffness;
 - a stop's damping is added to its first ramp before the clamp (so it can only push; it starts
   up to c v / s_1 before contact when the wheel closes in fast, the price of staying affine).
-Stops act on the arm hinge (where the rigid travel limits sit) through the gear 1 / (arm angle
-per wheel travel), so the actuator's length is the wheel's travel from the design pose and its
-force is the force at the wheel centre.
+Stops act on the corner's wheel-travel tendon, from the hub to an anchor on the body
+``TRAVEL_ANCHOR_M`` above the design wheel centre, with gear -1: the actuator's length is the
+wheel's travel from the design pose (relative to the body, along its z, exact to the path's
+sideways and fore-aft offsets squared over twice the anchor's height: below 1e-6 m), and its
+force is the force on the wheel centre along the body's z. The force's line runs through the hub,
+so the body takes it there, as from a strut. (The rigid travel limits, a last stop far beyond
+the tables, stay on the arm hinge through its gear at the design pose.)
 """
 
 from __future__ import annotations
@@ -38,6 +42,8 @@ from ridesim.params.elements import DamperCurve, SpringCurve, Stop, slopes
 
 FORCE_BOUND_N = 1.0e9  # the open side of a one-sided clamp: far beyond any suspension force
 LAST_STOP_MARGIN_M = 0.03  # the rigid travel limit this far past a stop table's last point
+TRAVEL_ANCHOR_M = 100.0  # the wheel-travel tendon's body end this far above the design wheel centre
+TRAVEL = "wheel_travel"  # the wheel-travel tendon (a corner part); its anchor site is TRAVEL_anchor
 JOUNCE, REBOUND = "jounce_bumper", "rebound_stop"
 
 
@@ -137,12 +143,13 @@ def spring_terms(curve: SpringCurve, corner: str, target: str, element: str, fre
     return float(s[0]), terms
 
 
-def stop_terms(stop: Stop, which: str, corner: str, arm_joint: str, gain_rad_per_m: float) -> list[Term]:
-    """The ramps of a jounce bumper (``which`` = JOUNCE) or a rebound stop on the arm hinge.
+def stop_terms(stop: Stop, which: str, corner: str, travel_tendon: str) -> list[Term]:
+    """The ramps of a jounce bumper (``which`` = JOUNCE) or a rebound stop on the wheel-travel
+    tendon.
 
-    The actuator's length z is the wheel travel (+ jounce) and its force acts on the wheel
-    (+ up): a bumper's is -F(z - gap) in jounce, a rebound stop's +F(-z - gap) in rebound."""
-    gear = 1.0 / gain_rad_per_m
+    In the wheel travel z (+ jounce), the force on the wheel (+ up) is a bumper's -F(z - gap) in
+    jounce, a rebound stop's +F(-z - gap) in rebound; the actuator's length is z - TRAVEL_ANCHOR_M
+    (gear -1 on the tendon of length TRAVEL_ANCHOR_M - z), so each term's bias is shifted by it."""
     s = slopes(stop.points)
     offsets = [stop.gap_m] + [stop.gap_m + p[0] for p in stop.points[1:-1]]
     increments = [float(s[0])] + [float(s[i + 1] - s[i]) for i in range(len(s) - 1)]
@@ -153,11 +160,11 @@ def stop_terms(stop: Stop, which: str, corner: str, arm_joint: str, gain_rad_per
             continue
         damping = stop.damping_n_s_per_m if i == 0 else 0.0
         if which == JOUNCE:  # force -e max(0, z - z0) - c dz/dt
-            bias = (e * z0, -e, -damping)
+            bias = (e * (z0 - TRAVEL_ANCHOR_M), -e, -damping)
         else:  # force e max(0, -z - z0) - c dz/dt
-            bias = (-e * z0, -e, -damping)
-        terms.append(Term(corner_part(corner, f"{which}_{len(terms)}"), "joint", arm_joint, bias,
-                          _one_sided(sign * e), gear=gear, group=which))
+            bias = (-e * (z0 + TRAVEL_ANCHOR_M), -e, -damping)
+        terms.append(Term(corner_part(corner, f"{which}_{len(terms)}"), "tendon", travel_tendon, bias,
+                          _one_sided(sign * e), gear=-1.0, group=which))
     return terms
 
 
@@ -177,8 +184,17 @@ def stop_sensor(term: Term) -> str:
     return f"{term.name}_frc"
 
 
-def corner_terms(axle, corner: str, suspension, gain: float | None, spring_free_length: float
-                 ) -> tuple[float, float, list[Term]]:
+def travel_tendon(axle, corner: str, wheel_in_body) -> dict | None:
+    """Template context of a corner's wheel-travel tendon (None where the axle has no stop):
+    its MJCF name, its anchor site's name and position in the body frame."""
+    if axle.jounce_bumper is None and axle.rebound_stop is None:
+        return None
+    anchor = np.asarray(wheel_in_body, dtype=float) + [0.0, 0.0, TRAVEL_ANCHOR_M]
+    name = corner_part(corner, TRAVEL)
+    return {"name": name, "anchor": f"{name}_anchor", "anchor_pos": anchor}
+
+
+def corner_terms(axle, corner: str, suspension, spring_free_length: float) -> tuple[float, float, list[Term]]:
     """(passive spring rate, passive damping, the clamped terms) of one corner's elements."""
     damper_el, spring_el = suspension.damper, suspension.spring
     rate, damping, terms = axle.spring_rate_n_per_m, axle.damper_n_s_per_m, []
@@ -188,12 +204,10 @@ def corner_terms(axle, corner: str, suspension, gain: float | None, spring_free_
     if axle.spring is not None:
         rate, t = spring_terms(axle.spring, corner, spring_el.kind, spring_el.name(corner), spring_free_length)
         terms += t
-    if gain:
-        arm = corner_part(corner, suspension.arm)
-        for which in (JOUNCE, REBOUND):
-            stop = getattr(axle, which)
-            if stop is not None:
-                terms += stop_terms(stop, which, corner, arm, gain)
+    for which in (JOUNCE, REBOUND):
+        stop = getattr(axle, which)
+        if stop is not None:
+            terms += stop_terms(stop, which, corner, corner_part(corner, TRAVEL))
     return rate, damping, terms
 
 

@@ -132,14 +132,16 @@ class Suspension:
         compression = force / rate if curve is None else curve.compression_m(force)
         return preload.spring_length_eq.get(corner, design_length) + compression
 
-    def elements(self, params, corner: str, preload, free_length: float) -> dict:
+    def elements(self, params, corner: str, preload, free_length: float, wheel_in_body) -> dict:
         """The corner's force elements in its template context (ridesim.model.elements): the
         spring's and damper's passive rates, the clamped terms of its tables and stops, the
-        wheel recession."""
-        from ridesim.model.elements import corner_terms
+        wheel-travel tendon the stops act on (``wheel_in_body``: the design wheel centre in the
+        body frame), the wheel recession."""
+        from ridesim.model.elements import corner_terms, travel_tendon
 
-        rate, damping, terms = corner_terms(params, corner, self, preload.arm_angle_per_m.get(corner), free_length)
-        return {"spring_rate": rate, "damper": damping, "terms": terms, "recession": params.recession}
+        rate, damping, terms = corner_terms(params, corner, self, free_length)
+        return {"spring_rate": rate, "damper": damping, "terms": terms, "recession": params.recession,
+                "travel": travel_tendon(params, corner, wheel_in_body)}
 
 
 # --- helpers for the corner contexts --------------------------------------------------------

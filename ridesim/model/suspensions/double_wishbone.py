@@ -44,7 +44,7 @@ class DoubleWishbone(Suspension):
             "names": self.names(corner),
             "lower": a_arm_context(P, "lca", cog, ax.lower_arm_mass_share * m_corner, 0.3),
             "upper": a_arm_context(P, "uca", cog, ax.upper_arm_mass_share * m_corner, 0.25),
-            # bump and rebound stops on the lower-arm hinge
+            # the rigid travel limits on the lower-arm hinge
             "arm_range": stop_range(preload.arm_angle_per_m.get(corner), ax),
             "spring_lower": P["spring_lower"] - P["lca_front"],
             "damper_lower": P["damper_lower"] - P["lca_front"],
@@ -58,7 +58,7 @@ class DoubleWishbone(Suspension):
             "damper_upper": P["damper_upper"] - cog,
             "tie_inner": P["tie_rod_inner"] - cog,
             "spring_free_length": free,
-            **self.elements(ax, corner, preload, free),
+            **self.elements(ax, corner, preload, free, wc - cog),
             "contact": contact,
             **wheel_context(vehicle, ax.wheel_mass_share * m_corner),
         }

@@ -43,7 +43,7 @@ class MacPherson(Suspension):
         return {
             "names": self.names(corner),
             "arm": a_arm_context(P, "lca", cog, fa.arm_mass_share * m_corner, 0.3),
-            # bump and rebound stops on the arm hinge (its subtree inertia makes the stop stiff)
+            # the rigid travel limits on the arm hinge (its subtree inertia makes the limit stiff)
             "arm_range": stop_range(preload.arm_angle_per_m.get(corner), fa),
             "knuckle_com": knuckle_com - P["lca_outer"],
             "knuckle_mass": knuckle_mass,
@@ -55,7 +55,7 @@ class MacPherson(Suspension):
             "strut_axis": strut / np.linalg.norm(strut),
             "springref": free,
             "top_mount": self._top_mount(fa, preload, corner),
-            **self.elements(fa, corner, preload, free),
+            **self.elements(fa, corner, preload, free, wc - cog),
             # a top mount takes its mass from the rod's (strut_rod_mass_kg holds the mount): both sit at the
             # strut top, so the car's mass and its distribution are unchanged
             "rod_mass": fa.strut_rod_mass_kg - (fa.top_mount.mass_kg if fa.top_mount else 0.0),

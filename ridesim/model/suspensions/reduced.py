@@ -63,7 +63,7 @@ class Reduced(Suspension):
             "damper_upper": laws.damper_upper - upper_ref,
             "spring_free_length": free,
             "top_mount": self._top_mount(mount, preload, corner, laws, wc - cog),
-            **self.elements(params, corner, preload, free),
+            **self.elements(params, corner, preload, free, wc - cog),
             "contact": contact,
             **wheel,
         }

@@ -54,7 +54,7 @@ class TwistBeam(Suspension):
             "damper_lower": P["damper_lower"] - pivot,
             "damper_upper": P["damper_upper"] - cog,
             "spring_free_length": free,
-            **self.elements(ra, corner, preload, free),
+            **self.elements(ra, corner, preload, free, wc - cog),
             "contact": contact,
             **wheel_context(vehicle, ra.wheel_mass_share * m_corner),
         }

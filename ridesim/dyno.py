@@ -31,8 +31,9 @@ import numpy as np
 
 from ridesim.model.build import build_car
 from ridesim.model.elements import JOUNCE, REBOUND, TRAVEL
+from ridesim.model.kinematics import walk_travel
 from ridesim.model.suspensions import suspension_of
-from ridesim.names import AXLE_CORNERS, corner_part
+from ridesim.names import AXLE_CORNERS, HUB, corner_part
 from ridesim.params import Vehicle
 
 DYNO_VELOCITIES_M_S = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5)
@@ -41,6 +42,7 @@ SAMPLES_PER_CYCLE = 400  # includes both peak velocities exactly (samples 0 and 
 TOLERANCE = 0.01  # 1 % at the input's points
 STROKE_STEP_M = 0.0005  # quasi-static strokes: 0.5 mm steps
 COMPLIANCE_STROKE_M = 0.005  # top mount and recession: +-5 mm
+PATH_STEP_M = 0.002  # the stops' walk along the car's own path: 2 mm steps
 
 
 def _actuators_on(m: mujoco.MjModel, trntype, target_id: int, prefix: str = "") -> list[dict]:
@@ -196,10 +198,40 @@ def _stops(car, axle: str, corner: str) -> tuple[dict, dict]:
         travel = np.arange(0.0, stop.reach_m * 1.15 + STROKE_STEP_M / 2, STROKE_STEP_M)
         points = [stop.gap_m + p[0] for p in stop.points if p[0] > 0]
         at = _stop_force(dyno, design_length, sign, points)
+        path, path_stroke = _stop_on_path(car, corner, which, stop)
         out[which] = {"gap_m": stop.gap_m, "travel_tendon_m": design_length, "terms": len(acts),
-                      **_compare(points, stop.force_n(points), at)}
-        strokes[which] = {"travel_m": travel, "force_n": _stop_force(dyno, design_length, sign, travel)}
+                      **_compare(points, stop.force_n(points), at), "path": path}
+        strokes[which] = {"travel_m": travel, "force_n": _stop_force(dyno, design_length, sign, travel),
+                          "path": path_stroke}
     return out, strokes
+
+
+def _stop_on_path(car, corner: str, which: str, stop) -> tuple[dict, dict]:
+    """A stop in the car itself, as a kinematics and compliance rig strokes it: the corner walked
+    along its linkage's own path (the body held at the design pose) in ``PATH_STEP_M`` steps and
+    to each of the table's points, the stop terms' force against the table at the hub's real
+    travel (its rise from the design pose)."""
+    m, vehicle = car.model, car.vehicle
+    sign = 1.0 if which == JOUNCE else -1.0
+    ids = [i for i in range(m.nu) if m.actuator(i).name.startswith(corner_part(corner, which))]
+    hub = m.site(corner_part(corner, HUB)).id
+    points = [stop.gap_m + p[0] for p in stop.points if p[0] > 0]
+    grid = np.arange(PATH_STEP_M, stop.reach_m * 1.15 + PATH_STEP_M / 2, PATH_STEP_M)
+    targets = sorted(set(np.round(grid, 9)) | set(np.round(points, 9)))
+    z0 = _design_hub_height(m, hub)
+    travel, force = [], []
+    for d in walk_travel(m, vehicle, corner, targets, sign):
+        travel.append(sign * (float(d.site_xpos[hub][2]) - z0))
+        force.append(-sign * float(sum(d.actuator_force[i] for i in ids)))
+    travel, force = np.asarray(travel), np.asarray(force)
+    at = [int(np.argmin(np.abs(travel - x))) for x in points]
+    return _compare(travel[at], stop.force_n(travel[at]), force[at]), {"travel_m": travel, "force_n": force}
+
+
+def _design_hub_height(m, hub: int) -> float:
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)  # qpos0: the design pose
+    return float(d.site_xpos[hub][2])
 
 
 def _stop_force(dyno: Dyno, design_length: float, sign: float, travel) -> np.ndarray:
@@ -259,7 +291,7 @@ def run_dyno(vehicle: Vehicle, out: Path | None = None, plot: Callable | None = 
     checks = []
     for a in axles.values():
         checks += [a["damper"]["within_tolerance"], a["spring"]["within_tolerance"]]
-        checks += [s["within_tolerance"] for s in a["stops"].values()]
+        checks += [s["within_tolerance"] and s["path"]["within_tolerance"] for s in a["stops"].values()]
         checks += [c["within_tolerance"] for c in a["compliances"].values()]
     result = {"vehicle": vehicle.name, "tolerance": TOLERANCE, "stroke_m": STROKE_M,
               "dyno_velocities_m_s": list(DYNO_VELOCITIES_M_S), "axles": axles, "all_within_tolerance": all(checks),
@@ -295,7 +327,8 @@ def _write(out: Path, result: dict, curves: dict, plot: Callable | None) -> None
         write_text_atomic(out / f"{axle}_damper_loops.csv",
                           _csv(("peak_velocity_m_s", "time_s", "displacement_m", "velocity_m_s", "force_n"), rows))
         rows = []
-        for name, element in [("spring", a["spring"]), *a["stops"].items(), *a["compliances"].items()]:
+        paths = [(f"{which}_path", stop["path"]) for which, stop in a["stops"].items()]
+        for name, element in [("spring", a["spring"]), *a["stops"].items(), *paths, *a["compliances"].items()]:
             rows += [(name, *vals) for vals in zip(element["x"], element["input_n"], element["dyno_n"],
                                                    element["error"])]
         write_text_atomic(out / f"{axle}_force_deflection.csv",

@@ -20,6 +20,7 @@ def test_dyno_meets_every_input_within_1_percent(preset):
     for a in result["axles"].values():
         elements = [a["damper"]["bump"], a["damper"]["rebound"], a["spring"], *a["stops"].values(),
                     *a["compliances"].values()]
+        elements += [s["path"] for s in a["stops"].values()]  # in the car, along its own path
         for e in elements:
             assert e["max_error"] <= 0.01
             assert len(e["x"]) >= 2  # compared at points, not vacuously
@@ -49,6 +50,20 @@ def test_dyno_finds_an_element_that_is_not_its_table():
     assert not result["within_tolerance"]
 
 
+def test_dyno_strokes_the_stops_along_the_cars_own_path(monkeypatch):
+    """The stops' path stroke walks the car's linkage: a travel measure that is not the wheel's
+    rise (a wheel-travel anchor only 0.2 m above the hub, so the MacPherson's sideways path
+    shortens the tendon) meets the element's own table on the one-joint dyno but not on the path."""
+    from ridesim.model import elements
+
+    good = dyno._stops(build_car(load_vehicle("baseline_curves")), "front", "fl")[0]
+    assert good["jounce_bumper"]["path"]["max_error"] < 1e-4 and len(good["jounce_bumper"]["path"]["x"]) == 4
+    assert good["rebound_stop"]["path"]["max_error"] < 1e-3  # the path's offsets squared over 200 m
+    monkeypatch.setattr(elements, "TRAVEL_ANCHOR_M", 0.2)
+    bad = dyno._stops(build_car(load_vehicle("baseline_curves")), "front", "fl")[0]["rebound_stop"]
+    assert bad["within_tolerance"] and bad["path"]["max_error"] > 0.1  # measured: 21 %
+
+
 def test_dyno_command_writes_its_tables_plots_report_and_manifest(tmp_path):
     out = tmp_path / "dyno"
     done = subprocess.run([sys.executable, "-m", "ridesim", "dyno", "--vehicle", "baseline_curves", "--out", str(out)],
@@ -74,7 +89,7 @@ def test_dyno_command_writes_its_tables_plots_report_and_manifest(tmp_path):
 
 
 def test_double_wishbone_tendon_elements_meet_their_tables_and_run():
-    """The double wishbone's damper and spring are tendons: tables on them, stops on its lower arm."""
+    """The double wishbone's damper and spring are tendons: tables on them, stops on its travel."""
     from ridesim.params import load_raw, validate
     from ridesim.sim.config import SimConfig
     from ridesim.sim.simulate import simulate

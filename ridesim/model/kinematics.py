@@ -88,6 +88,43 @@ def corner_motion(m, d, vehicle, corner) -> np.ndarray:
     return full / vz
 
 
+
+PROJECTION_TOL = 1e-10  # loop-closure residual after each step along the travel, m
+
+
+def close_loops(m, d, vehicle, corner: str, dofs) -> None:
+    """Close one corner's loops again (Gauss-Newton on the equality residuals, its own joints
+    ``dofs`` only), then ``mj_forward``."""
+    for _ in range(20):
+        mujoco.mj_forward(m, d)
+        rows = np.array(loop_rows(m, d, vehicle, corner), dtype=int)
+        if rows.size == 0 or np.max(np.abs(d.efc_pos[rows])) < PROJECTION_TOL:
+            return
+        jac = d.efc_J.reshape(d.nefc, m.nv)[np.ix_(rows, dofs)]
+        step = np.zeros(m.nv)
+        step[dofs] = -np.linalg.lstsq(jac, d.efc_pos[rows], rcond=None)[0]
+        mujoco.mj_integratePos(m, d.qpos, step, 1.0)
+    mujoco.mj_forward(m, d)
+
+
+def walk_travel(m, vehicle, corner: str, travels_m, sign: float):
+    """Walk one corner of the compiled car ``m`` from its design pose (qpos0, the body held
+    there) to each wheel-centre travel of ``travels_m`` in turn (magnitudes rising from 0; ``sign``
+    +1 jounce, -1 rebound): each step follows the corner's motion and closes its loops again.
+    Yields the ``MjData`` at each travel (the same object, moved on: read it before the next)."""
+    dofs = corner_dofs(m, vehicle, corner)
+    hub_site = m.site(corner_part(corner, HUB)).id
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_forward(m, d)
+    z0 = float(d.site_xpos[hub_site][2])
+    for travel in travels_m:
+        q = corner_motion(m, d, vehicle, corner)  # per unit wheel rise
+        z_before = float(d.site_xpos[hub_site][2])
+        mujoco.mj_integratePos(m, d.qpos, q, z0 + sign * travel - z_before)
+        close_loops(m, d, vehicle, corner, dofs)
+        yield d
+
 def ratios_at(m: mujoco.MjModel, vehicle: Vehicle, qpos: np.ndarray, corner: str) -> dict[str, float]:
     """Installation ratios and effective masses of one corner at a pose."""
     suspension = suspension_of(vehicle, CORNER_AXLE[corner])

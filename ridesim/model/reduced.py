@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 from scipy.optimize import least_squares
 
-from ridesim.model.kinematics import corner_dofs, corner_motion, loop_rows, ratios_at
+from ridesim.model.kinematics import ratios_at, walk_travel
 from ridesim.model.suspensions import suspension_of
 from ridesim.names import CORNER_AXLE, HUB, WHEEL, corner_part
 
@@ -52,7 +52,6 @@ CAMBER_WEIGHT_M_PER_RAD = 0.3
 RIDE_TRAVEL_M = 0.05  # scale of the ratio's slope in the tendon fit (a ride's travel)
 TANGENT_WEIGHT = 10.0  # weight of the ratio and its slope at the design pose in the tendon fit
 TENDON_PULL = 1e-4  # weight of the fitted tendon points' distance from the real mounts (m of length per m)
-PROJECTION_TOL = 1e-10  # loop-closure residual after each step along the travel, m
 
 
 @dataclass(frozen=True)
@@ -71,27 +70,12 @@ class LinkageSamples:
     knuckle_twist: tuple[np.ndarray, np.ndarray]  # (omega, velocity of the hub) per unit rise at the design pose
 
 
-def _project(m, d, vehicle, corner, dofs) -> None:
-    """Close the corner's loops again (Gauss-Newton on the equality residuals, its own joints only)."""
-    for _ in range(20):
-        mujoco.mj_forward(m, d)
-        rows = np.array(loop_rows(m, d, vehicle, corner), dtype=int)
-        if rows.size == 0 or np.max(np.abs(d.efc_pos[rows])) < PROJECTION_TOL:
-            return
-        jac = d.efc_J.reshape(d.nefc, m.nv)[np.ix_(rows, dofs)]
-        step = np.zeros(m.nv)
-        step[dofs] = -np.linalg.lstsq(jac, d.efc_pos[rows], rcond=None)[0]
-        mujoco.mj_integratePos(m, d.qpos, step, 1.0)
-    mujoco.mj_forward(m, d)
-
-
 def sample_linkage(m: mujoco.MjModel, vehicle, corner: str, jounce_m: float, rebound_m: float) -> LinkageSamples:
     """Walk one corner of the compiled linkage ``m`` of ``vehicle`` (its linkage tier; the model
     at its design pose qpos0) from the design pose up to ``jounce_m`` and down to ``rebound_m`` of
     wheel-centre travel, closing its loops after every step, and record the wheel's pose and the
     spring and damper lengths."""
     linkage = suspension_of(vehicle, CORNER_AXLE[corner])
-    dofs = corner_dofs(m, vehicle, corner)
     hub_site = m.site(corner_part(corner, HUB)).id
     wheel = m.body(corner_part(corner, WHEEL)).id
     d = mujoco.MjData(m)
@@ -105,16 +89,8 @@ def sample_linkage(m: mujoco.MjModel, vehicle, corner: str, jounce_m: float, reb
     z0 = float(d.site_xpos[hub_site][2])
     rows = [record(d)]
     for sign, reach in ((1.0, jounce_m), (-1.0, rebound_m)):
-        d.qpos[:] = m.qpos0
-        mujoco.mj_forward(m, d)
-        side = []
-        for _ in range(int(np.ceil(reach / TRAVEL_STEP_M))):
-            q = corner_motion(m, d, vehicle, corner)  # per unit wheel rise
-            z_before = float(d.site_xpos[hub_site][2])
-            target = z0 + sign * (len(side) + 1) * TRAVEL_STEP_M
-            mujoco.mj_integratePos(m, d.qpos, q, target - z_before)
-            _project(m, d, vehicle, corner, dofs)
-            side.append(record(d))
+        travels = [(k + 1) * TRAVEL_STEP_M for k in range(int(np.ceil(reach / TRAVEL_STEP_M)))]
+        side = [record(moved) for moved in walk_travel(m, vehicle, corner, travels, sign)]
         rows = (side[::-1] + rows) if sign < 0 else (rows + side)
     z, hub, spin, spring, damper = (np.array(col) for col in zip(*rows))
     r0 = ratios_at(m, vehicle, m.qpos0, corner)

@@ -62,10 +62,12 @@ def force_deflection_plot(axle: str, result: dict, strokes: dict, path: Path) ->
         sign = 1.0 if which.startswith("jounce") else -1.0
         s = strokes["stops"][which]
         ax.plot(sign * 1000 * s["travel_m"], s["force_n"], color=colour, lw=1.2, label=f"{which}: dyno")
+        ax.plot(sign * 1000 * s["path"]["travel_m"], s["path"]["force_n"], "o", color=colour, ms=3, mfc="none",
+                label=f"{which}: in the car along its path, max error {100 * stop['path']['max_error']:.3g} %")
         ax.plot(sign * 1000 * np.asarray(stop["x"]), stop["input_n"], "kx", ms=7,
                 label=f"{which}: input, max error {100 * stop['max_error']:.3g} %")
         ax.axvline(sign * 1000 * stop["gap_m"], color=colour, ls="--", lw=0.7)
-    ax.set(xlabel="wheel travel from static (mm, + jounce)", ylabel="stop force at the wheel (N)",
+    ax.set(xlabel="wheel travel from the design pose (mm, + jounce)", ylabel="stop force at the wheel (N)",
            title=f"{axle} stops (dashed: free gap)")
     ax.legend(fontsize=8)
     ax.grid(True, alpha=0.3)

@@ -46,6 +46,9 @@ def context(folder: Path) -> dict:
             label = "wheel travel (m)" if key in ("jounce_bumper", "rebound_stop") else "deflection (m)"
             elements.append({"title": key.replace("_", " "), "x_label": label, "rows": _rows(stop, "m"),
                              "max_error": stop["max_error"]})
+            if "path" in stop:  # the stop in the car, along its linkage's own path
+                elements.append({"title": f"{key.replace('_', ' ')}, in the car along its path", "x_label": label,
+                                 "rows": _rows(stop["path"], "m"), "max_error": stop["path"]["max_error"]})
         axles.append({"name": name, "suspension": a["suspension"], "corner": a["corner"], "elements": elements})
     return {"title": f"Dyno: {result['vehicle']}", "result": result, "axles": axles,
             "figures": figures(folder, folder / "plots", CAPTIONS, PLOT_ORDER)}

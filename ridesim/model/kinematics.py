@@ -88,7 +88,6 @@ def corner_motion(m, d, vehicle, corner) -> np.ndarray:
     return full / vz
 
 
-
 PROJECTION_TOL = 1e-10  # loop-closure residual after each step along the travel, m
 
 
@@ -124,6 +123,7 @@ def walk_travel(m, vehicle, corner: str, travels_m, sign: float):
         mujoco.mj_integratePos(m, d.qpos, q, z0 + sign * travel - z_before)
         close_loops(m, d, vehicle, corner, dofs)
         yield d
+
 
 def ratios_at(m: mujoco.MjModel, vehicle: Vehicle, qpos: np.ndarray, corner: str) -> dict[str, float]:
     """Installation ratios and effective masses of one corner at a pose."""

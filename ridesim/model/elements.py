@@ -20,7 +20,9 @@ Decompositions (x >= 0 along each branch, table points (x_i, F_i), segment slope
 - spring / stop F(x) = s_1 max(0, x) + sum_{i<n} (s_{i+1} - s_i) max(0, x - x_i): ramps, each a
   length term clamped to one sign; a spring's first slope is its passive stiffness;
 - a stop's damping is added to its first ramp before the clamp (so it can only push; it starts
-  up to c v / s_1 before contact when the wheel closes in fast, the price of staying affine).
+  up to c v / s_1 before contact when the wheel closes in fast, the price of staying affine: a sum
+  of clamped affine terms has whole lines in (x, v) as kinks, so one that is zero over the free
+  gap has no velocity term anywhere; docs/vehicles.md).
 Stops act on the corner's wheel-travel tendon, from the hub to an anchor on the body
 ``TRAVEL_ANCHOR_M`` above the design wheel centre, with gear -1: the actuator's length is the
 wheel's travel from the design pose (relative to the body, along its z, exact to the path's

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 from mujoco import rollout
+from profile_optimize import TIMERS, timed  # this folder's optimisation profile: the same timers
 
 from ridesim.optimize import problem
 from ridesim.optimize.problem import OptimisationSpec, evaluate_designs
@@ -20,23 +21,9 @@ from ridesim.sim import iterated, runner
 from ridesim.sim import simulate as simulate_module
 from ridesim.sim.config import SimConfig
 
-TIMERS: dict[str, float] = {}
 NESTED = "  of it: "
 PARTS = ("the design's car (numbers written)", "preparation (road, controls, steady start)",
          NESTED + "the steady start", "rollouts (every pass)", "post-processing", "objectives")
-
-
-def timed(owner, name: str, key: str) -> None:
-    original = getattr(owner, name)
-
-    def wrapper(*args, **kwargs):
-        t0 = time.perf_counter()
-        try:
-            return original(*args, **kwargs)
-        finally:
-            TIMERS[key] = TIMERS.get(key, 0.0) + time.perf_counter() - t0
-
-    setattr(owner, name, wrapper)
 
 
 def instrument() -> None:

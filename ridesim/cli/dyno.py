@@ -44,7 +44,9 @@ def dyno(
         d = a["damper"]
         elements = [f"damper ({d['kind']}) {100 * max(d['bump']['max_error'], d['rebound']['max_error']):.2g} %",
                     f"spring ({a['spring']['kind']}) {100 * a['spring']['max_error']:.2g} %"]
-        elements += [f"{k} {100 * s['max_error']:.2g} %" for k, s in {**a["stops"], **a["compliances"]}.items()]
+        elements += [f"{k} {100 * s['max_error']:.2g} % (along the car's path: {100 * s['path']['max_error']:.2g} %)"
+                     for k, s in a["stops"].items()]
+        elements += [f"{k} {100 * s['max_error']:.2g} %" for k, s in a["compliances"].items()]
         typer.echo(f"{axle} ({a['suspension']}), largest error against the inputs: " + ", ".join(elements))
     verdict = "within" if result["all_within_tolerance"] else "NOT within"
     typer.echo(f"every element {verdict} {100 * TOLERANCE:g} % of its input; wrote {out / 'dyno.json'}")

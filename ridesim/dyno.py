@@ -33,7 +33,7 @@ from ridesim.model.build import build_car
 from ridesim.model.elements import JOUNCE, REBOUND, TRAVEL
 from ridesim.model.kinematics import walk_travel
 from ridesim.model.suspensions import suspension_of
-from ridesim.names import AXLE_CORNERS, HUB, corner_part
+from ridesim.names import AXLE_CORNERS, corner_part
 from ridesim.params import Vehicle
 
 DYNO_VELOCITIES_M_S = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2, 1.5)
@@ -186,12 +186,12 @@ def _stops(car, axle: str, corner: str) -> tuple[dict, dict]:
     the wheel-travel tendon's length, which falls by the wheel's travel from its design length."""
     m, params = car.model, car.vehicle.axle(axle)
     out, strokes = {}, {}
-    for which in (JOUNCE, REBOUND):
-        stop = getattr(params, which)
-        if stop is None:
-            continue
-        tendon = m.tendon(corner_part(corner, TRAVEL))
-        design_length = float(m.tendon_length0[tendon.id])
+    stops = {which: getattr(params, which) for which in (JOUNCE, REBOUND) if getattr(params, which) is not None}
+    if not stops:
+        return out, strokes  # no stop, so no wheel-travel tendon
+    tendon = m.tendon(corner_part(corner, TRAVEL))
+    design_length = float(m.tendon_length0[tendon.id])
+    for which, stop in stops.items():
         acts = _actuators_on(m, mujoco.mjtTrn.mjTRN_TENDON, tendon.id, corner_part(corner, which))
         dyno = Dyno(_element_xml("tendon", "slide", {}, acts))
         sign = 1.0 if which == JOUNCE else -1.0  # direction of travel towards the stop
@@ -214,24 +214,16 @@ def _stop_on_path(car, corner: str, which: str, stop) -> tuple[dict, dict]:
     m, vehicle = car.model, car.vehicle
     sign = 1.0 if which == JOUNCE else -1.0
     ids = [i for i in range(m.nu) if m.actuator(i).name.startswith(corner_part(corner, which))]
-    hub = m.site(corner_part(corner, HUB)).id
     points = [stop.gap_m + p[0] for p in stop.points if p[0] > 0]
     grid = np.arange(PATH_STEP_M, stop.reach_m * 1.15 + PATH_STEP_M / 2, PATH_STEP_M)
     targets = sorted(set(np.round(grid, 9)) | set(np.round(points, 9)))
-    z0 = _design_hub_height(m, hub)
     travel, force = [], []
-    for d in walk_travel(m, vehicle, corner, targets, sign):
-        travel.append(sign * (float(d.site_xpos[hub][2]) - z0))
+    for d, rise in walk_travel(m, vehicle, corner, targets, sign):
+        travel.append(sign * rise)
         force.append(-sign * float(sum(d.actuator_force[i] for i in ids)))
     travel, force = np.asarray(travel), np.asarray(force)
     at = [int(np.argmin(np.abs(travel - x))) for x in points]
     return _compare(travel[at], stop.force_n(travel[at]), force[at]), {"travel_m": travel, "force_n": force}
-
-
-def _design_hub_height(m, hub: int) -> float:
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)  # qpos0: the design pose
-    return float(d.site_xpos[hub][2])
 
 
 def _stop_force(dyno: Dyno, design_length: float, sign: float, travel) -> np.ndarray:

@@ -110,7 +110,8 @@ def walk_travel(m, vehicle, corner: str, travels_m, sign: float):
     """Walk one corner of the compiled car ``m`` from its design pose (qpos0, the body held
     there) to each wheel-centre travel of ``travels_m`` in turn (magnitudes rising from 0; ``sign``
     +1 jounce, -1 rebound): each step follows the corner's motion and closes its loops again.
-    Yields the ``MjData`` at each travel (the same object, moved on: read it before the next)."""
+    Yields (the ``MjData``, the hub's rise from the design pose as reached) at each travel; the
+    data is the same object, moved on: read it before the next."""
     dofs = corner_dofs(m, vehicle, corner)
     hub_site = m.site(corner_part(corner, HUB)).id
     d = mujoco.MjData(m)
@@ -122,7 +123,7 @@ def walk_travel(m, vehicle, corner: str, travels_m, sign: float):
         z_before = float(d.site_xpos[hub_site][2])
         mujoco.mj_integratePos(m, d.qpos, q, z0 + sign * travel - z_before)
         close_loops(m, d, vehicle, corner, dofs)
-        yield d
+        yield d, float(d.site_xpos[hub_site][2]) - z0
 
 
 def ratios_at(m: mujoco.MjModel, vehicle: Vehicle, qpos: np.ndarray, corner: str) -> dict[str, float]:

@@ -90,7 +90,7 @@ def sample_linkage(m: mujoco.MjModel, vehicle, corner: str, jounce_m: float, reb
     rows = [record(d)]
     for sign, reach in ((1.0, jounce_m), (-1.0, rebound_m)):
         travels = [(k + 1) * TRAVEL_STEP_M for k in range(int(np.ceil(reach / TRAVEL_STEP_M)))]
-        side = [record(moved) for moved in walk_travel(m, vehicle, corner, travels, sign)]
+        side = [record(moved) for moved, _ in walk_travel(m, vehicle, corner, travels, sign)]
         rows = (side[::-1] + rows) if sign < 0 else (rows + side)
     z, hub, spin, spring, damper = (np.array(col) for col in zip(*rows))
     r0 = ratios_at(m, vehicle, m.qpos0, corner)
